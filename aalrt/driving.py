@@ -409,46 +409,69 @@ class _Graph:
         a_up = max(vehicle.accel_limit, g_max) * 1.05 + 1e-9
         a_dn = (max(vehicle.decel_limit, g_max + float(running_resistance(self.v_top, vehicle))
                     / m) * 1.05 + 1e-9)
-        tf_min = float(np.min(self.track_force_mid))
+        tf_min, tf_max = float(np.min(self.track_force_mid)), float(np.max(self.track_force_mid))
         g_fav = float(grad_mid[int(np.argmin(self.track_force_mid))])
+        g_brk = float(grad_mid[int(np.argmax(self.track_force_mid))])
+        tf_set = sorted({tf_min, tf_max, float(np.mean(self.track_force_mid))})
+        jj = np.arange(J)
+        extra = [[] for _ in range(J)]  # (k, d) per level from the curves below
 
-        def v_trac(va, d_k):  # speed after full traction from va over d_k (favourable track)
-            vb = np.sqrt(va**2 + 2 * vehicle.accel_limit * d_k)
-            for _ in range(3):
-                vm = 0.5 * (va + vb)
-                a = np.minimum(vehicle.accel_limit, (tractive_effort(vm, g_fav, vehicle)
-                                                     - running_resistance(vm, vehicle)
-                                                     - tf_min) / m)
-                vb = np.sqrt(np.maximum(va**2 + 2 * a * d_k, 0.0))
-            return np.sqrt(va**2 + 2 * np.maximum(a, 0.0) * d_k)
+        def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
+            k = np.ceil(dist / self.ds - 1e-9)
+            sel = np.isfinite(k) & (k > full_span) & (k <= max_span)
+            for j_, k_ in zip(j_idx[sel].tolist(), k[sel].astype(int).tolist(), strict=True):
+                extra[j_].append((k_, d_))
 
-        slow, fast = _spans(max_span, 12), _spans(max_span, 4)
-        v_up_k = {k: v_trac(self.v, k * self.ds) for k in fast}
+        # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
+        # speed steps per span where the coast is fast, on descents)
+        for d_ in (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, -1, -2, -3, -4, -6):
+            j_idx = jj[(jj + d_ >= 0) & (jj + d_ < J)]
+            va_, vb_ = self.v[j_idx], self.v[j_idx + d_]
+            r_b = running_resistance(0.5 * (va_ + vb_), vehicle)
+            for tf_ in tf_set:
+                a_c = -(r_b + tf_) / m
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    k_x = np.where(a_c * d_ > 0, (vb_**2 - va_**2) / (2 * a_c), np.inf)
+                add(j_idx, k_x, d_)
+                add(j_idx, k_x - self.ds, d_)  # the floor: k_x rounded down
+        # (c) the limit curves over d speed steps (a geometric set of d): full traction
+        # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
+        # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
+        for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
+            j_idx = jj[jj + d_ < J]
+            if j_idx.size:
+                _, dists = _traction_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
+                                           tf_min)
+                add(j_idx, np.sum(dists, axis=0), d_)
+                if vehicle.regen_model != "wang_rakha" and tf_min < 0:  # gaining speed
+                    _, ed = _brake_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
+                                         tf_min)  # under the full electric brake
+                    add(j_idx, np.sum(ed, axis=0), d_)
+            j_idx = jj[jj - d_ >= 0]
+            if j_idx.size:
+                va_, vb_ = self.v[j_idx], self.v[j_idx - d_]
+                add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
+                if vehicle.regen_model != "wang_rakha":
+                    for tf_ in {tf_min, tf_max}:
+                        _, ed = _brake_curve(vehicle, va_, vb_, g_brk, tf_)
+                        add(j_idx, np.sum(ed, axis=0), -d_)
+
+        slow = _spans(max_span, 12)
         edges = []
         for j in range(J):
             va = self.v[j]
             row = []
-            for k in range(1, full_span + 1):  # every speed step within reach over k steps
+            for k in range(1, full_span + 1):  # (a) every speed step within reach over k steps
                 d_k = k * self.ds
                 hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * d_k) / dv)), J - 1) - j
                 lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * d_k, 0.0)) / dv))
                 row += [(k, d) for d in range(-max(lo, 0), max(hi, 0) + 1)
                         if k == 1 or abs(d) >= 1]
-            for k in slow:  # one speed step over k distance steps: the slow rates
+            for k in slow:  # (d) one speed step over k distance steps: the slow rates
                 row += [(k, d) for d in (1, -1) if 0 <= j + d < J and k > full_span]
                 if k % 2 and k <= 3 * full_span + 2:
                     row += [(k, d) for d in (2, -2) if 0 <= j + d < J]
-            for k in fast:
-                # the limit-rate edges: most speed steps up (full traction) and down (full
-                # braking) within k steps, for the fast realisation (_fast_split)
-                d_k = k * self.ds
-                v_up = float(v_up_k[k][j])
-                up = min(int(math.floor(v_up / dv + 1e-9)), J - 1) - j
-                dn = j - int(math.ceil(math.sqrt(max(va**2 - 2 * vehicle.decel_limit * d_k, 0.0))
-                                       / dv - 1e-9))
-                for d in sorted({up, up - 1, -dn}):
-                    if abs(d) > 2 and 0 <= j + d < J and k > full_span:
-                        row.append((k, d))
+            row += extra[j]
             row = list(dict.fromkeys(row))
             edges.append(row)
         # speed levels in blocks, each with the edge table padded to its own widest row
@@ -487,8 +510,11 @@ class _Graph:
             run_min = np.minimum(run_min, lim_pad[k:k + N])
             span_lim[:, k - 1] = run_min
         key = np.round(np.c_[span_tf, span_gr * 1e3, span_lim], 6)
-        uniq, self.row_of_stage = np.unique(key, axis=0, return_inverse=True)
-        self.row_of_stage = self.row_of_stage.ravel()
+        if np.all(key == key[0]):  # a constant track (the rows of Table A.1): one table
+            uniq, self.row_of_stage = key[:1], np.zeros(N, dtype=np.int64)
+        else:
+            uniq, self.row_of_stage = np.unique(key, axis=0, return_inverse=True)
+            self.row_of_stage = self.row_of_stage.ravel()
         self.tables = []  # per unique track row: (cost [J], time [s]) of shape (J, E)
         va = np.broadcast_to(self.v[:, None], (J, E))
         vb = self.v[np.clip(np.arange(J)[:, None] + D, 0, J - 1)]
@@ -499,24 +525,31 @@ class _Graph:
             lim_u = uniq[u, 2 * kx:]
             # an edge stays below the lowest limit on its span (its speed lies between its ends)
             under = np.maximum(va, vb) <= lim_u[K - 1] + 1e-6
-            (c1, t1), (c2, t2) = _edge_tables(vehicle, va, vb, d, gr_u[K - 1], tf_u[K - 1],
-                                              receptivity, valid & under)
-            self.tables.append((c1, t1, c2, t2))
+            sel = np.flatnonzero(valid & under)  # cost only the valid edges
+            parts = _edge_tables(vehicle, va.ravel()[sel], vb.ravel()[sel], d.ravel()[sel],
+                                 gr_u[K - 1].ravel()[sel], tf_u[K - 1].ravel()[sel],
+                                 receptivity, np.ones(sel.size, dtype=bool))
+            table = []
+            for c_, t_ in parts:
+                cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
+                cf[sel], tf_full[sel] = c_, t_
+                table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
+            self.tables.append(table)
+        self.kept = None  # the tables of a pass solved with keep=True (deviations)
 
-    def solve(self, lam, w_energy=1.0):
+    def solve(self, lam, w_energy=1.0, keep=False):
         """One backward DP pass minimising w_energy * cost + lam * time.
 
-        Returns (path as list of (i, j, k, d), objective, time, cost)."""
+        Returns (path as list of (i, j, k, d, mode), objective). ``keep``: store the value
+        function, the policy and the policy's time-to-go for :meth:`deviations`."""
         N, J = self.N, self.J
         V = np.full((N + 1 + self.kmax) * J, np.inf)
         V[N * J] = 0.0
         W, fast = [], []
-        for c1, t1, c2, t2 in self.tables:
-            w1, w2 = w_energy * c1, w_energy * c2
-            if lam:
-                w1, w2 = w1 + lam * t1, w2 + lam * t2
-            f = w2 < w1
-            W.append(np.where(f, w2, w1))
+        for table in self.tables:  # the best realisation of each edge at this multiplier
+            ws = np.stack([w_energy * c + lam * t if lam else w_energy * c for c, t in table])
+            f = np.argmin(ws, axis=0)
+            W.append(np.take_along_axis(ws, f[None], 0)[0])
             fast.append(f)
         choice = np.zeros((N, J), dtype=np.int32)
         rows = self.row_of_stage
@@ -524,13 +557,14 @@ class _Graph:
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
-                           [np.ascontiguousarray(t[a:b, :w]) for t in W]))
+                           [np.ascontiguousarray(t[a:b, :w]) for t in W],
+                           np.arange(b - a) * w))
         for i in range(N - 1, -1, -1):
             base = i * J
-            for a, b, off, Wb in blocks:
+            for a, b, off, Wb, flat in blocks:
                 cand = Wb[rows[i]] + V[base + off]
-                arg = np.argmin(cand, axis=1)
-                V[base + a:base + b] = np.take_along_axis(cand, arg[:, None], 1)[:, 0]
+                arg = cand.argmin(axis=1)
+                V[base + a:base + b] = cand.ravel()[flat + arg]
                 choice[i, a:b] = arg
             V[base:base + J][~ok[i]] = np.inf
         obj = V[0]
@@ -539,6 +573,19 @@ class _Graph:
                 f"no feasible trajectory for run {self.segment.label} on the grid "
                 f"ds={self.ds:.3g} m, dv={self.dv:.3g} m/s: the grid is too coarse to "
                 f"represent the run (or the vehicle cannot drive it)")
+        if keep:
+            tt = [np.take_along_axis(np.stack([t for _c, t in table]), f[None], 0)[0]
+                  for table, f in zip(self.tables, fast, strict=True)]
+            # time-to-go under the policy, stage by stage
+            tpol = np.full_like(V, np.inf)
+            tpol[N * J] = 0.0
+            jj = np.arange(J)
+            for i in range(N - 1, -1, -1):
+                e = choice[i]
+                nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
+                tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
+            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=np.stack(W),
+                             T=np.stack(tt), tpol=tpol)
         path, i, j = [], 0, 0
         while i < N:
             e = int(choice[i, j])
@@ -547,11 +594,65 @@ class _Graph:
             i, j = i + k, j + d
         return path, float(obj)
 
+    def _edge_index(self, path):
+        """Edge indices (i, j, e) of a path of (i, j, k, d, mode)."""
+        out = []
+        for i, j, k, d, _m in path:
+            e = int(np.flatnonzero(self.valid[j] & (self.K[j] == k) & (self.D[j] == d))[0])
+            out.append((i, j, e))
+        return out
+
+    def deviations(self, T, bases, rounds=4):
+        """Paths of running time <= T near the kept pass's optimum (:meth:`solve` with
+        ``keep``): from each base path, every single deviation -- the base up to one of its
+        nodes, any other edge there, then the kept policy to the end -- is costed from the
+        value function and the policy's time-to-go; the cheapest with time <= T becomes the
+        next base (``rounds`` times). Returns (path, cost) of the cheapest found, or None.
+        """
+        kp = self.kept
+        lam, V, tpol, choice = kp["lam"], kp["V"], kp["tpol"], kp["choice"]
+        Wst, Tst, rows, J, N = kp["W"], kp["T"], self.row_of_stage, self.J, self.N
+        best = None
+        for base in bases:
+            base = self._edge_index(base)
+            for _ in range(rounds):
+                I = np.array([b[0] for b in base])
+                Jn = np.array([b[1] for b in base])
+                E0 = np.array([b[2] for b in base])
+                r = rows[I]
+                w_b, t_b = Wst[r, Jn, E0], Tst[r, Jn, E0]
+                F = np.r_[0.0, np.cumsum(w_b)][:-1]
+                tp = np.r_[0.0, np.cumsum(t_b)][:-1]
+                Kn, Dn = self.K[Jn], self.D[Jn]
+                nxt = np.minimum((I[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
+                lag = F[:, None] + Wst[r, Jn, :] + V[nxt]
+                tim = tp[:, None] + Tst[r, Jn, :] + tpol[nxt]
+                ok = self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                if not ok.any():
+                    break
+                cost = np.full(lag.shape, np.inf)
+                cost[ok] = lag[ok] - lam * tim[ok]
+                n, e = np.unravel_index(int(np.argmin(cost)), cost.shape)
+                c_new = float(cost[n, e])
+                if best is not None and c_new >= best[1] - 1e-9 * max(abs(best[1]), 1.0):
+                    break
+                i, j = int(I[n]) + int(Kn[n, e]), int(Jn[n]) + int(Dn[n, e])
+                base = base[:n] + [(int(I[n]), int(Jn[n]), int(e))]
+                while i < N:
+                    ee = int(choice[i, j])
+                    base.append((i, j, ee))
+                    i, j = i + int(self.K[j, ee]), j + int(self.D[j, ee])
+                best = (base, c_new)
+        if best is None:
+            return None
+        path = [(i, j, int(self.K[j, e]), int(self.D[j, e]), int(kp["fast"][rows[i]][j, e]))
+                for i, j, e in best[0]]
+        return path, best[1]
+
     def evaluate(self, path):
         """Exact energies and regimes of a path (the track looked up again along it)."""
         p = np.asarray(path, dtype=np.int64)
         i, j, k, d, fast = p.T
-        fast = fast.astype(bool)
         s_a, s_b = self.s[i], self.s[i + k]
         ctf = np.r_[0.0, np.cumsum(self.track_force_mid)]
         cgr = np.r_[0.0, np.cumsum(self.grad_mid)]
@@ -609,65 +710,133 @@ def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
     return speeds, dists
 
 
-def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, fast):
+def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
+    """Full electric braking from v_a down to v_b: sub-step speeds and distances.
+
+    ``N_SUB`` sub-steps of equal v^2 decrement, each at the rate of the electric brake's limit
+    at its mean speed, a_q = min(decel_limit, (F_e,max + R_b + R_track) / M_ef) with
+    F_e,max = :func:`aalrt.blending.electric_brake_limit` (capped at M_ef ``decel_limit``): the
+    power-limited electric brake followed, no friction. On a descent steeper than the brake
+    can hold (a_q < 0) the train gains speed under it: v_b > v_a. Returns (speeds,
+    distances); a distance is inf where a_q has the wrong sign for the change.
+    """
+    m = vehicle.effective_mass_kg
+    speeds = _sub_speeds(v_a, v_b, N_SUB)
+    dists = []
+    for q in range(N_SUB):
+        u, w = speeds[q], speeds[q + 1]
+        vm = 0.5 * (u + w)
+        f_e = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle), m * vehicle.decel_limit)
+        a_q = np.minimum(vehicle.decel_limit,
+                         (f_e + running_resistance(vm, vehicle) + track_force_N) / m)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = (u**2 - w**2) / (2 * np.where(a_q != 0, a_q, 1.0))
+        dists.append(np.where((a_q != 0) & (x > 0), x, np.inf))
+    return speeds, dists
+
+
+REALISATIONS = ("constant rate", "limit rate", "electric limit")
+"""How an edge is driven (``mode`` 0, 1, 2): at constant acceleration; at the limit rate
+(full traction along the tractive-effort curve, then holding v_b; or holding v_a, then
+braking at the deceleration limit); braking along the electric brake's limit (holding v_a,
+then the electric brake at its power/adhesion limit down to v_b, no friction)."""
+
+
+def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     """Pieces of edges: list of (s_start, s_end, v_start, v_end, n_sub), relative to each
     edge's start, zero-length pieces included (callers drop them).
 
-    Constant-rate realisation (``fast`` False): the whole edge at constant acceleration.
-    Fast realisation: accelerating, full traction along the tractive-effort curve
-    (:func:`_traction_curve`, one piece per sub-step) up to v_b, then holding v_b; braking,
-    holding v_a, then braking at the deceleration limit down to v_b. Where the limit rate
-    cannot make the change within the edge the fast realisation is infeasible: its pieces
-    are then returned as for the constant-rate one and ``ok`` (second value) is False.
+    ``mode`` (per edge, :data:`REALISATIONS`): 0, the whole edge at constant acceleration;
+    1, accelerating, full traction along the tractive-effort curve (:func:`_traction_curve`,
+    one piece per sub-step) up to v_b, then holding v_b; braking, holding v_a, then braking at
+    the deceleration limit down to v_b; 2, the electric brake at its limit
+    (:func:`_brake_curve`, one piece per sub-step): slowing, holding v_a first; gaining speed
+    on a descent, holding v_b after. Where the limit
+    rate cannot make the change within the edge the realisation is infeasible: its pieces are
+    then returned as for mode 0 and ``ok`` (second value) is False.
     """
     v_a, v_b, d = (np.asarray(x, dtype=float) for x in (v_a, v_b, d))
-    fast = np.broadcast_to(fast, v_a.shape)
+    mode = np.broadcast_to(np.asarray(mode), v_a.shape)
     gr = np.broadcast_to(gradient_deg, v_a.shape).astype(float)
     tf = np.broadcast_to(track_force_N, v_a.shape).astype(float)
     up, down = v_b > v_a, v_b < v_a
     speeds, dists = _traction_curve(vehicle, v_a, np.where(up, v_b, v_a), gr, tf)
-    d_up = np.sum(dists, axis=0) if N_SUB > 1 else dists[0]
+    d_up = np.sum(dists, axis=0)
     d_dn = (v_a**2 - v_b**2) / (2 * vehicle.decel_limit)
-    d_lim = np.where(up, d_up, np.where(down, d_dn, np.inf))
+    el = (mode == 2) & (up | down)
+    if vehicle.regen_model == "wang_rakha" or not np.any(el):
+        e_speeds, e_dists = _sub_speeds(v_a, v_a, N_SUB), [np.full(v_a.shape, np.inf)] * N_SUB
+    else:
+        e_speeds, e_dists = _brake_curve(vehicle, v_a, v_b, gr, tf)
+    d_el = np.sum(e_dists, axis=0)
+    d_lim = np.where(up & (mode == 1), d_up,
+                     np.where(down & (mode == 1), d_dn, np.where(el, d_el, np.inf)))
     ok = np.isfinite(d_lim) & (d_lim <= d * (1 + 1e-12))
-    use = fast & ok & (up | down)
+    use = (mode > 0) & ok & (up | down)
+    lim_dn = use & down & (mode == 1)
+    el_dn = use & el & down
+    el_up = use & el & up
     zero = np.zeros_like(d)
     pieces = []
     # braking: hold v_a first
-    hold_end = np.where(use & down, np.maximum(d - d_dn, 0.0), 0.0)
+    hold_end = np.where(lim_dn, np.maximum(d - d_dn, 0.0),
+                        np.where(el_dn, np.maximum(d - d_el, 0.0), 0.0))
     pieces.append((zero, hold_end, v_a, v_a, N_SUB))
-    # constant rate (not fast), or the braking at the limit
-    c_start = np.where(use, np.where(down, hold_end, 0.0), 0.0)
-    c_end = np.where(use, np.where(down, d, 0.0), d)
+    # constant rate (mode 0 or infeasible), or the braking at the deceleration limit
+    c_start = np.where(lim_dn, hold_end, 0.0)
+    c_end = np.where(use, np.where(lim_dn, d, 0.0), d)
     pieces.append((c_start, c_end, v_a, v_b, N_SUB))
     # accelerating: the traction curve, then hold v_b
+    tr_up = use & up
     pos = zero.copy()
     for q in range(N_SUB):
-        length = np.where(use & up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
+        length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
         pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
         pos = pos + length
-    pieces.append((pos, np.where(use & up, d, pos), v_b, v_b, N_SUB))
+    pieces.append((pos, np.where(tr_up, d, pos), v_b, v_b, N_SUB))
+    # electric-limit braking: after the hold (slowing), or before holding v_b (gaining speed
+    # under the brake on a descent)
+    el_any = el_dn | el_up
+    pos = hold_end.copy()
+    for q in range(N_SUB):
+        length = np.where(el_any, np.where(np.isfinite(e_dists[q]), e_dists[q], 0.0), 0.0)
+        end = np.where(el_dn & (q == N_SUB - 1), d, pos + length)  # close on the node
+        pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
+        pos = end
+    pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, N_SUB))
     return pieces, ok
 
 
 def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid):
-    """(cost, time) of the constant-rate and of the fast realisation of every edge."""
-    e = edge_energy(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity)
+    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` (inf where
+    infeasible): a list of three (cost [J], time [s]) pairs."""
+    va, vb, d = (np.asarray(x, dtype=float) for x in (va, vb, d))
+    gr = np.broadcast_to(np.asarray(gradient_deg, dtype=float), va.shape)
+    tf = np.broadcast_to(np.asarray(track_force_N, dtype=float), va.shape)
+    e = edge_energy(vehicle, va, vb, d, gr, tf, receptivity)
     ok = e["ok"] & valid
-    c1, t1 = np.where(ok, e["cost"], np.inf), np.where(ok, e["dt"], np.inf)
-    pieces, ok2 = _edge_pieces(vehicle, va, vb, d, gradient_deg, track_force_N, True)
-    ok2 = ok2 & valid & (vb != va)
-    c2 = np.zeros(va.shape)
-    t2 = np.zeros(va.shape)
-    for sa, sb, xa, xb, n_sub in pieces:
-        length = sb - sa
-        has = length > 1e-9
-        ep = edge_energy(vehicle, xa, xb, np.where(has, length, 1.0), gradient_deg,
-                         track_force_N, receptivity, n_sub=n_sub)
-        ok2 &= ep["ok"] | ~has
-        c2 += np.where(has & ep["ok"], ep["cost"], 0.0)
-        t2 += np.where(has & ep["ok"], ep["dt"], 0.0)
-    return (c1, t1), (np.where(ok2, c2, np.inf), np.where(ok2, t2, np.inf))
+    out = [(np.where(ok, e["cost"], np.inf), np.where(ok, e["dt"], np.inf))]
+    for mode in (1, 2):
+        c2, t2 = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
+        sub = np.flatnonzero(valid & (vb != va))
+        if sub.size:
+            pieces, ok2 = _edge_pieces(vehicle, va[sub], vb[sub], d[sub], gr[sub], tf[sub],
+                                       mode)
+            cs, ts = np.zeros(sub.size), np.zeros(sub.size)
+            for sa, sb, xa, xb, n_sub in pieces:
+                length = sb - sa
+                has = np.flatnonzero((length > 1e-9) & ok2)
+                if not has.size:
+                    continue
+                ep = edge_energy(vehicle, xa[has], xb[has], length[has], gr[sub][has],
+                                 tf[sub][has], receptivity, n_sub=n_sub)
+                ok2[has] &= ep["ok"]
+                cs[has] += np.where(ep["ok"], ep["cost"], 0.0)
+                ts[has] += np.where(ep["ok"], ep["dt"], 0.0)
+            c2[sub] = np.where(ok2, cs, np.inf)
+            t2[sub] = np.where(ok2, ts, np.inf)
+        out.append((c2, t2))
+    return out
 
 
 def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty):
@@ -725,7 +894,7 @@ def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
 def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None = None,
                 receptivity: float = 1.0, *, time_penalty: float | None = None,
                 ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
-                regen_model: str | None = None, time_tol_s: float = 0.05,
+                regen_model: str | None = None, time_tol_s: float = 0.02,
                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
                 max_passes: int = 30) -> DrivingResult:
     """Energy-optimal driving of one run (exact DP over position; module docstring).
@@ -778,7 +947,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
         path, _ = g.solve(lam)
         opts.update(lagrange_multiplier=lam, duality_gap_bound_J=0.0, passes=1)
         return _result(g, path, "optimal", r, opts)
-    search = _TimeSearch(g, lam_guess)
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
     opts.update(info)
     return _result(g, path, "optimal", r, opts)
@@ -786,18 +955,23 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
 
 def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivity: float = 1.0,
                  *, ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
-                 regen_model: str | None = None, time_tol_s: float = 0.05,
+                 regen_model: str | None = None, time_tol_s: float = 0.02,
                  gap_tol: float = 1e-3, lam_guess: float = 3e5,
-                 max_passes: int = 30) -> list[DrivingResult]:
+                 max_passes: int = 30, at_least_minimum: bool = False
+                 ) -> list[DrivingResult]:
     """:func:`optimal_run` at several running times of one run, sharing the grid, the edge
     tables and every DP pass (each pass is a point of the lower hull that serves all
-    targets). Same parameters; returns one :class:`DrivingResult` per running time."""
+    targets). Same parameters, and ``at_least_minimum``: a target below the grid's minimum
+    running time is raised to it (instead of the error); returns one :class:`DrivingResult`
+    per running time (``options["target_time_s"]`` the target used)."""
     times = [float(t) for t in np.atleast_1d(running_times_s)]
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, times[0], None)
     g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
-    search = _TimeSearch(g, lam_guess)
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     out = []
     for T in times:
+        if at_least_minimum and (search.fast is not None or T < search.guess_t_fast() + 1.0):
+            T = max(T, search.t_fast)
         path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
                     time_penalty=None, **info)
@@ -805,74 +979,192 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
     return out
 
 
-class _TimeSearch:
-    """The multiplier search on the lower hull of (time, objective), reusing its passes."""
+class _CoarseGuess:
+    """First multipliers from the same problem on a grid ``factor`` times coarser in distance
+    and speed (16x fewer nodes). ``guess(T)``: the multiplier meeting T there; ``time_at(lam)``:
+    the coarse optimum's running time at lam (to calibrate the shift between the grids)."""
 
-    def __init__(self, g, lam_guess):
-        self.g, self.lam_guess = g, float(lam_guess)
-        self.points = []  # (lam, t, c, L(lam), path)
+    def __init__(self, g, max_span, lam_guess, factor=4):
+        ds, dv = g.ds * factor, g.dv * factor
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, g.vehicle.line_speed)
+        self.search = _TimeSearch(gc, lam_guess)
+
+    @classmethod
+    def make(cls, g, max_span, lam_guess, factor=4):
+        """None where the coarse grid would have fewer than 10 steps."""
+        if (float(g.segment.length_m) / (g.ds * factor) < 10
+                or g.v_top / (g.dv * factor) < 10):
+            return None
+        return cls(g, max_span, lam_guess, factor)
+
+    def guess(self, T):
+        try:
+            _, info = self.search.meet(T, 0.2, 1e-2, 6, deviate=False)  # a guess only
+        except ValueError:  # below the coarse grid's minimum time: start near flat-out
+            return 1e7
+        return max(info["lagrange_multiplier"], 0.0)
+
+    def time_at(self, lam):
+        for p in self.search.points:
+            if p[0] == lam:
+                return p[1]
+        t, _c, _o, _p = self.search._eval(lam)
+        return t
+
+
+LAM_MAX = 1e8
+"""Multiplier [J/s] past which the search takes the minimum-time pass (flat-out driving)."""
+
+
+class _TimeSearch:
+    """The multiplier search on the lower hull of (time, objective), reusing its passes.
+
+    Every pass keeps its tables, and :meth:`_Graph.deviations` turns its policy into the
+    cheapest path found with running time <= the target; the search stops when that path is
+    within ``time_tol_s`` of the target and its duality-gap bound is below ``gap_tol``.
+    ``guess`` maps a target time to a first multiplier (from a coarser grid's search).
+    """
+
+    def __init__(self, g, lam_guess, guess=None):
+        self.g, self.lam_guess, self.guess = g, float(lam_guess), guess
+        self.points = []  # (lam, t, c, L(lam), path) of every pass
         self.passes = 0
-        p_fast, _ = g.solve(1.0, w_energy=1e-9)  # fastest path: flat-out on the grid
-        self.passes += 1
-        self.t_fast, self.c_fast = g.totals(p_fast)
-        self.fast = (self.t_fast, self.c_fast, p_fast)
+        self.fast = None  # (t, c, path) of the minimum-time pass, computed when needed
+
+    def guess_t_fast(self):
+        """The coarse grid's minimum running time (cheap), or the fine one without it. [s]"""
+        return self.guess.search.t_fast if self.guess is not None else self.t_fast
+
+    def scale(self, cost):
+        """Energy scale of the gap tolerance: the larger of |net energy| and the kinetic
+        energy at the grid's top speed (the energy the driving moves around). [J]"""
+        return max(abs(cost), 0.5 * self.g.vehicle.effective_mass_kg * self.g.v_top**2)
+
+    @property
+    def t_fast(self):
+        """The grid's minimum running time (one DP pass minimising time). [s]"""
+        if self.fast is None:
+            p_fast, _ = self.g.solve(1.0, w_energy=1e-9)
+            self.passes += 1
+            t, c = self.g.totals(p_fast)
+            self.fast = (t, c, p_fast)
+        return self.fast[0]
 
     def _eval(self, lam):
-        path, obj = self.g.solve(lam)
+        path, obj = self.g.solve(lam, keep=True)
         self.passes += 1
         t, c = self.g.totals(path)
         self.points.append((lam, t, c, obj, path))
         return t, c, obj, path
 
-    def meet(self, T, time_tol_s, gap_tol, max_passes):
+    def _too_fast(self, T):
+        g = self.g
+        raise ValueError(
+            f"running_time_s={T:g} s is below the minimum running time {self.t_fast:.2f} s "
+            f"of run {g.segment.label} (flat-out driving on the grid ds={g.ds:.3g} m, "
+            f"dv={g.dv:.3g} m/s); allowed: running_time_s >= {self.t_fast:.2f}")
+
+    def meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
         g = self.g
         if not (T > 0 and math.isfinite(T)):
             raise ValueError(f"running_time_s must be a finite time > 0 [s], got {T!r}")
-        if T < self.t_fast - 1e-6:
-            raise ValueError(
-                f"running_time_s={T:g} s is below the minimum running time {self.t_fast:.2f} s "
-                f"of run {g.segment.label} (flat-out driving on the grid ds={g.ds:.3g} m, "
-                f"dv={g.dv:.3g} m/s); allowed: running_time_s >= {self.t_fast:.2f}")
         start = self.passes
-        hi, lo = self.fast, None
+        if self.fast is None and self.guess is not None and T < self.guess.search.t_fast + 1.0:
+            _ = self.t_fast  # near the coarse grid's minimum time: the fine one first
+        if self.fast is not None and T < self.fast[0] - 1e-6:
+            self._too_fast(T)
+        best = None  # cheapest path with time <= T: (t, c, path)
         for _lam, t, c, _obj, path in self.points:
-            if t <= T and t >= hi[0]:
-                hi = (t, c, path)
-            if t > T and (lo is None or t < lo[0]):
-                lo = (t, c, path)
-        lam = self.lam_guess
-        if lo is None and self.points:  # every pass so far was fast enough
-            lam = min(p[0] for p in self.points) / 8
-        while lo is None:  # bracket the target between two multipliers
-            t, c, obj, path = self._eval(lam)
-            if t > T:
-                lo = (t, c, path)
-            else:
-                hi = (t, c, path)
-                if lam == 0.0:  # the unconstrained optimum already meets the target
-                    return path, dict(lagrange_multiplier=0.0, duality_gap_bound_J=0.0,
-                                      passes=self.passes - start, min_time_s=self.t_fast)
-                lam = lam / 8 if lam > 100.0 else 0.0
-        while self.passes - start < max_passes and hi[0] < T - time_tol_s:
-            gap = hi[1] - max(p[3] - p[0] * T for p in self.points)
-            if gap <= gap_tol * max(abs(hi[1]), 1e6):
+            if t <= T and (best is None or c < best[1]):
+                best = (t, c, path)
+        if self.fast is not None and self.fast[0] <= T and best is None:
+            best = self.fast
+
+        def vertices():
+            hv = max((p for p in self.points if p[1] <= T), key=lambda p: p[1], default=None)
+            lv = min((p for p in self.points if p[1] > T), key=lambda p: p[1], default=None)
+            return hv, lv
+
+        def gap_of(best):
+            duals = [p[3] - p[0] * T for p in self.points]
+            return max(best[1] - max(duals), 0.0) if duals else math.inf
+
+        hv, lv = vertices()
+        if hv is not None and lv is not None:
+            lam = (hv[2] - lv[2]) / (lv[1] - hv[1])
+        elif self.guess is not None:
+            lam = float(self.guess.guess(T))
+        elif hv is not None:
+            lam = hv[0] / 4
+        elif lv is not None:
+            lam = lv[0] * 4
+        else:
+            lam = self.lam_guess
+        tried = set()
+        while self.passes - start < max_passes:
+            if lam in tried:
+                break  # the facet between hv and lv holds no other vertex
+            tried.add(lam)
+            if lam > LAM_MAX:  # even time at LAM_MAX J/s is too slow: the minimum-time pass
+                if T < self.t_fast - 1e-6:
+                    self._too_fast(T)
+                if best is None or self.fast[1] < best[1]:
+                    best = self.fast
                 break
-            lam = (hi[1] - lo[1]) / (lo[0] - hi[0])  # slope of the hull between lo and hi
             t, c, obj, path = self._eval(lam)
-            line_val = lo[1] + lam * lo[0]  # value of the facet at this multiplier
-            if obj >= line_val - 1e-9 * max(abs(line_val), 1.0):
-                break  # no point below the facet: lo and hi are neighbouring hull vertices
-            if t <= T:
-                hi = (t, c, path)
+            if t <= T and (best is None or c < best[1]):
+                best = (t, c, path)
+            if lam == 0.0 and t <= T:  # the unconstrained optimum already meets the target
+                best = (t, c, path)
+                break
+            if deviate:
+                hv, lv = vertices()
+                bases = [path] + [p[4] for p in self.points[:-1]]
+                if best is not None:
+                    bases.append(best[2])
+                found = g.deviations(T, bases)
+                if found is not None:
+                    t_d, c_d = g.totals(found[0])
+                    if t_d <= T + 1e-6 and (best is None or c_d < best[1]):
+                        best = (t_d, c_d, found[0])
+            hv, lv = vertices()
+            if best is not None:
+                gap = gap_of(best)
+                if gap <= gap_tol * self.scale(best[1]) and (
+                        best[0] >= T - time_tol_s or lv is None or not deviate):
+                    break
+            if (hv is None or lv is None) and self.guess is not None and len(tried) == 1:
+                # one side only: shift the coarse front by the grids' time offset at lam
+                shift = t - self.guess.time_at(lam)
+                lam_c = float(self.guess.guess(T - shift))
+                lam = lam_c if lam_c not in tried and lam_c > 0 else lam * (
+                    1.25 if hv is None else 0.8)
+            elif hv is None:  # every pass too slow: a larger multiplier
+                step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
+                lam = lv[0] * step if lv[0] > 0 else self.lam_guess
+            elif lv is None:  # every pass fast enough: a smaller one
+                step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
+                lam = hv[0] / step if hv[0] > 100.0 else 0.0
+            elif lv[1] - hv[1] > 0.3 and hv[0] > 0 and lv[0] > 0:
+                # a wide bracket: interpolate the time in log(lam) (regula falsi)
+                x = (T - hv[1]) / (lv[1] - hv[1])
+                lam = math.exp(math.log(hv[0]) + x * (math.log(lv[0]) - math.log(hv[0])))
             else:
-                lo = (t, c, path)
-        duals = [p[3] - p[0] * T for p in self.points]
-        gap = max(hi[1] - max(duals), 0.0) if duals else 0.0
-        if hi[2] is self.fast[2] and T < self.t_fast + time_tol_s:
+                lam = (hv[2] - lv[2]) / (lv[1] - hv[1])  # slope of the hull between them
+        g.kept = None
+        if best is None:  # max_passes without a path fast enough: the minimum-time pass
+            if T < self.t_fast - 1e-6:
+                self._too_fast(T)
+            best = self.fast
+        hv, lv = vertices()
+        lam_used = ((hv[2] - lv[2]) / (lv[1] - hv[1]) if hv is not None and lv is not None
+                    else (hv[0] if hv is not None else 0.0))
+        gap = gap_of(best)
+        if best is self.fast and math.isinf(gap):
             gap = 0.0  # only the fastest paths meet T; the min-time pass took the cheapest
-        lam_used = (hi[1] - lo[1]) / (lo[0] - hi[0]) if lo[0] > hi[0] else 0.0
-        return hi[2], dict(lagrange_multiplier=lam_used, duality_gap_bound_J=gap,
-                           passes=self.passes - start, min_time_s=self.t_fast)
+        return best[2], dict(lagrange_multiplier=lam_used, duality_gap_bound_J=gap,
+                             passes=self.passes - start,
+                             min_time_s=self.fast[0] if self.fast is not None else None)
 
 
 def _result(g, path, method, receptivity, opts):
@@ -1030,8 +1322,7 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     kmh = 3.6 * vm
     f_adh = 0.24 * (8 + 0.1 * kmh) / (8 + 0.2 * kmh) * mg_cos
     opti.subject_to(ft <= f_adh)
-    opti.subject_to(ft * va <= p_trac)  # power limits at both ends: at every point
-    opti.subject_to(ft * vb <= p_trac)
+    opti.subject_to(ft * vm <= p_trac)  # the limits at the mean speed, as edge_energy
     opti.subject_to(a <= vehicle.accel_limit)
     opti.subject_to(-a <= vehicle.decel_limit)
     opti.subject_to(fe <= m * vehicle.decel_limit)
@@ -1041,15 +1332,12 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
         full, zero = vehicle.regen_fade_speeds
         fade = ca.fmin(ca.fmax((vm - zero) / max(full - zero, 1e-9), 0), 1)
         opti.subject_to(fe <= fade * f_adh)
-        opti.subject_to(fe * va <= p_reg)
-        opti.subject_to(fe * vb <= p_reg)
         opti.subject_to(fe * vm <= fade * p_reg)
         x = vehicle.regen_chain_efficiency * fe * vm - vehicle.regen_noload_loss_W
         p_el = 0.5 * (x + ca.sqrt(x**2 + smoothing_W**2))
     else:
         opti.subject_to(fe <= f_adh)
-        opti.subject_to(fe * va <= p_reg)
-        opti.subject_to(fe * vb <= p_reg)
+        opti.subject_to(fe * vm <= p_reg)
         p_el = vehicle.regen_constant * fe * vm
     p_aux = vehicle.aux_power_W
     aux = 0.5 * (p_el + p_aux - ca.sqrt((p_el - p_aux)**2 + smoothing_W**2))  # smooth min
@@ -1123,11 +1411,9 @@ def compare_run(vehicle: Vehicle, segment: Segment, factors=(1.0, 1.03, 1.05, 1.
                          traction_MJ=res.traction_energy_J / 1e6,
                          regen_MJ=res.regen_energy_J / 1e6, net_MJ=res.net_energy_J / 1e6,
                          coasting_m=0.0, braking_m=res.braking.distance_m, gap_kJ=0.0))
-    t_min = minimum_running_time(vehicle, segment, ds=grid.get("ds", 1.0),
-                                 dv=grid.get("dv", 0.05))
-    targets = [max(f * base.time_s, t_min) for f in factors]
-    for f, res in zip(factors, optimal_runs(vehicle, segment, targets, receptivity, **grid),
-                      strict=True):
+    targets = [f * base.time_s for f in factors]
+    for f, res in zip(factors, optimal_runs(vehicle, segment, targets, receptivity,
+                                            at_least_minimum=True, **grid), strict=True):
         rows.append(dict(run=segment.label, direction=segment.direction,
                          gradient_deg=segment.gradient_deg, strategy=f"optimal x{f:g}",
                          time_s=res.time_s, traction_MJ=res.traction_energy_J / 1e6,

@@ -35,21 +35,14 @@ FACTORS = (1.0, 1.03, 1.05, 1.10, 1.20)
 RESULTS = Path(__file__).resolve().parent.parent / "results"
 
 
-def _safe_targets(vehicle, seg, ds, dv):
-    from aalrt.driving import minimum_running_time
-
-    t_cbr = simulate_run(vehicle, seg, "cbr").time_s
-    t_min = minimum_running_time(vehicle, seg, ds=ds, dv=dv)
-    return [max(f * t_cbr, t_min) for f in FACTORS]
-
-
 def _line_job_safe(args):
     idx, ds, dv = args
     vehicle, line = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt()
     seg = line.runs()[idx]
     t0 = time.perf_counter()
-    targets = _safe_targets(vehicle, seg, ds, dv)
-    res = optimal_runs(vehicle, seg, targets, ds=ds, dv=dv)
+    t_cbr = simulate_run(vehicle, seg, "cbr").time_s
+    res = optimal_runs(vehicle, seg, [f * t_cbr for f in FACTORS], ds=ds, dv=dv,
+                       at_least_minimum=True)
     return time.perf_counter() - t0, [r.net_energy_J for r in res]
 
 

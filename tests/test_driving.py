@@ -96,7 +96,7 @@ def test_minimum_time_equals_flat_out():
 # ------------------------------------------------------------ brute force
 def test_dp_equals_brute_force_on_a_tiny_grid():
     """Every path through a tiny graph (all speed sequences its edges allow), each edge
-    evaluated on its own with edge_energy (both realisations): the DP's objective is the
+    evaluated on its own with edge_energy (all three realisations): the DP's objective is the
     minimum over all of them."""
     from aalrt.driving import _edge_tables
 
@@ -111,10 +111,10 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 
     def edge_value(j, k, d):
         if (j, k, d) not in memo:
-            (c1, t1), (c2, t2) = _edge_tables(
+            parts = _edge_tables(
                 v, np.array([g.v[j]]), np.array([g.v[j + d]]), np.array([k * g.ds]),
                 seg.gradient_deg, G, 1.0, np.array([True]))
-            memo[j, k, d] = min(c1[0] + lam * t1[0], c2[0] + lam * t2[0])
+            memo[j, k, d] = min(c[0] + lam * t[0] for c, t in parts)  # three realisations
         return memo[j, k, d]
 
     best, count = math.inf, 0
@@ -140,47 +140,43 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 
 
 # -------------------------------------------------------- grid convergence
-# Lagrangian value min(net energy + mu T) [MJ] of the thesis's six runs at mu = 200 kJ/s
-# (physical model, receptivity 1) on the grids (4 m, 0.2 m/s) and (2 m, 0.1 m/s): measured
-# and pinned. On (1 m, 0.05 m/s) the values are 23.79964, 23.55424, 26.49290, 16.11143,
-# 53.62515, -0.39419: the 2 m -> 1 m changes are 0.006-0.05 % of the traction supply energy.
-CONVERGENCE = {
-    ("Ayat-2", "Ayat-1"): (23.82811, 23.80519),
-    ("Ayat-1", "Ayat-2"): (23.58314, 23.55565),
-    ("Mazoria", "Chemical Co."): (26.50025, 26.49527),
-    ("Chemical Co.", "Mazoria"): (16.13621, 16.11783),
-    ("Meskel square-1", "Legehar"): (53.69569, 53.65154),
-    ("Legehar", "Meskel square-1"): (-0.37789, -0.38469),
+# Net energy [MJ] of the optimal driving at 1.05 x the CBR run's time (physical model,
+# receptivity 1) on the default grid (1 m, 0.05 m/s) and on the grid with both steps halved
+# (0.5 m, 0.025 m/s): measured and pinned.
+CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
+    ("Ayat-2", "Ayat-1"): (7.66123, 7.65487),  # -0.042 %, t -0.001/-0.000 s, 10.5/1.1 kJ
+    ("Ayat-1", "Ayat-2"): (7.45254, 7.44456),  # -0.053 %, t -0.000/-0.000 s, 4.0/0.2 kJ
+    ("Mazoria", "Chemical Co."): (11.84537, 11.85497),  # +0.056 %, t 0/0 s, 7.2/9.5 kJ
+    ("Chemical Co.", "Mazoria"): (3.02193, 3.01509),  # -0.060 %, t 0/0 s, 18.3/4.2 kJ
+    ("Meskel square-1", "Legehar"): (35.16852, 35.17841),  # +0.028 %, -0.009/-0.279 s,
+    #                                                         22.6/31.2 kJ
+    ("Legehar", "Meskel square-1"): (-9.06194, -9.06685),  # -0.044 %, t 0/0 s, 6.8/10.1 kJ
 }
 
 
 def test_grid_convergence_pinned(line, vehicle):
-    """Halving ds and dv changes the optimum of net energy + mu T by < 0.3 % (4 m -> 2 m;
-    < 0.05 % from 2 m -> 1 m) of the energy the driving moves around -- the run's traction
-    supply energy, or the kinetic energy at line speed (11.2 MJ) where that is larger (the
-    descents, whose supply energy is small) -- on the thesis's six runs.
+    """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) changes the net energy at a
+    fixed running time by < 0.1 % of the energy the driving moves around -- the run's
+    traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
+    larger (the descents, whose supply energy is small) -- on the thesis's six runs
+    (measured: 0.03-0.06 %). Each path takes at most the target time, and its duality-gap
+    bound (how much better the grid's optimum at exactly that time could be) is below 0.1 %
+    of the same scale: the path meets the time within 0.02 s (time_tol_s) on 11 of the 12,
+    and on the 12th (the climb at 0.5 m, 0.28 s early) the bound covers it."""
+    from aalrt.run import simulate_run
 
-    Measured with the Lagrangian (one DP pass at fixed mu), not the net energy at a fixed
-    running time: that one also moves with the duality gap of the non-convex front (the path
-    returned is a hull vertex up to a few 0.1 s under the target), by 0.2-0.7 % between these
-    grids at 1.05 x the CBR time (see notebook 09).
-    """
-    from aalrt.driving import _graph
-
-    for (a, b), (coarse, fine) in CONVERGENCE.items():
+    for (a, b), pinned in CONVERGENCE.items():
         seg = line.segment(a, b)
-        vals, scale = [], None
-        for ds, dv in ((4.0, 0.2), (2.0, 0.1)):
-            g = _graph(vehicle, seg, 1.0, ds, dv, 48, None)
-            path, obj = g.solve(2e5)
-            vals.append(obj / 1e6)
-            if scale is None:
-                e, _ = g.evaluate(path)
-                scale = float(np.sum(e["supply"])) / 1e6
-        assert vals == pytest.approx([coarse, fine], abs=2e-4), seg.label
-        scale = max(scale, vehicle.kinetic_energy_at_line_speed_J / 1e6)
-        assert abs(vals[1] - vals[0]) < 3e-3 * scale, seg.label
-        assert vals[1] <= vals[0] + 1e-4  # the finer grid is never worse here
+        T = 1.05 * simulate_run(vehicle, seg, "cbr").time_s
+        res = [optimal_run(vehicle, seg, running_time_s=T, ds=ds, dv=dv)
+               for ds, dv in ((1.0, 0.05), (0.5, 0.025))]
+        vals = [r.net_energy_J / 1e6 for r in res]
+        scale = max(res[0].traction_energy_J, vehicle.kinetic_energy_at_line_speed_J) / 1e6
+        for r in res:
+            assert r.time_s <= T + 1e-6, seg.label
+            assert r.options["duality_gap_bound_J"] / 1e6 < 1e-3 * scale, seg.label
+        assert vals == pytest.approx(list(pinned), abs=2e-4), seg.label
+        assert abs(vals[1] - vals[0]) < 1e-3 * scale, (seg.label, vals)
 
 
 # ------------------------------------------------------------------ ledger
@@ -295,15 +291,16 @@ def test_bad_input_errors(line, vehicle):
 # ---------------------------------------------------------- CasADi + IPOPT
 NLP_RUNS = [("Ayat-2", "Ayat-1", 85.0),             # level (0.009 deg)
             ("Meskel square-1", "Legehar", 95.0),   # the steep climb (2.767 deg)
-            ("Lideta", "Mexico square", 88.0)]      # a steep descent (-2.247 deg)
+            ("Legehar", "Meskel square-1", 70.0)]   # the steep descent (-2.767 deg)
 
 
 @pytest.mark.parametrize("model", ["constant", "physical"])
 def test_collocation_nlp_agrees(line, model):
-    """CasADi + IPOPT collocation (an independent direct transcription, 200 intervals) at the
-    DP's running time: net energies agree within 0.5 % plus the DP's duality-gap bound
-    (measured at 1 m / 0.05 m/s: constant -0.62/-0.14/+0.03 %, physical -0.28/-0.25/-0.11 %;
-    the NLP is the lower one where the DP returns a hull vertex below the target time)."""
+    """CasADi + IPOPT collocation (an independent direct transcription, 200 intervals,
+    started from its own guess and from the DP's profile, the better kept: IPOPT is a local
+    method and the physical model's no-load loss makes the problem non-convex) at the DP's
+    running time: net energies agree within 0.5 % of the larger of |net| and the kinetic
+    energy at line speed."""
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 
@@ -311,8 +308,16 @@ def test_collocation_nlp_agrees(line, model):
     for a, b, T in NLP_RUNS:
         seg = line.segment(a, b)
         dp = optimal_run(v, seg, running_time_s=T, ds=1.0, dv=0.05)
-        nlp = optimal_run_nlp(v, seg, dp.time_s)
-        assert nlp["status"] == "Solve_Succeeded"
-        assert nlp["time_s"] == pytest.approx(dp.time_s, rel=1e-6)
-        tol = 5e-3 * abs(dp.net_energy_J) + dp.options["duality_gap_bound_J"]
-        assert abs(nlp["net_energy_J"] - dp.net_energy_J) <= tol, (seg.label, model)
+        best = None
+        for init in (None, dp):
+            try:
+                nlp = optimal_run_nlp(v, seg, dp.time_s, initial=init, smoothing_W=100.0)
+            except RuntimeError:  # IPOPT failed from this start
+                continue
+            if nlp["status"] == "Solve_Succeeded" and (
+                    best is None or nlp["net_energy_J"] < best["net_energy_J"]):
+                best = nlp
+        assert best is not None, (seg.label, model)
+        assert best["time_s"] == pytest.approx(dp.time_s, rel=1e-6)
+        scale = max(abs(dp.net_energy_J), v.kinetic_energy_at_line_speed_J)
+        assert abs(best["net_energy_J"] - dp.net_energy_J) <= 5e-3 * scale, (seg.label, model)

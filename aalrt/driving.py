@@ -43,24 +43,40 @@ at 19 m/s is an acceleration of v dv / ds = 0.97 m/s^2; coasting (0.02-0.03 m/s^
 power-limited traction at top speed (0.28 m/s^2) are not on such a grid. A DP restricted to
 one-step edges would fake coasting with speed holding (traction) and brake notches, and could
 not accelerate past about 11 m/s. The edge set of speed level j therefore holds (a) every
-speed change within reach over one distance step, (b) one speed step over k = 2..``max_span``
+speed change within reach over one distance step, (b) the natural coast (no force) over
+d = 1..20 speed steps, the spans rounded up and down, so that coasting needs at most a
+1/k-th of the running resistance from the brakes or the motors, (c) for speed changes of d
+steps (a geometric set of d), the span of each limit curve rounded up -- full traction along
+the tractive-effort curve, braking at the deceleration limit, the electric brake at its limit
+(slowing, or gaining speed under it on a descent) -- so that the hold in the edge's limit
+realisation is under one distance step, and (d) one speed step over k = 2..``max_span``
 distance steps (every k up to 12, then about 20 % apart; two speed steps over k = 3, 5), the
-slow rates, and (c) the *limit* edges: for k in a geometric set, the most speed steps full
-traction can gain and full braking can shed over k steps.
+slow rates.
 
-Each edge has two realisations and the DP takes the better under the current multiplier:
-constant acceleration, and the *fast* one -- full traction along the tractive-effort curve up
-to v_b and then holding v_b, or holding v_a and then braking at the deceleration limit down to
-v_b (the Pontryagin arcs, so the minimum running time is flat-out driving to within a fraction
-of a speed step). Forces, limits and powers are evaluated on ``N_SUB`` = 4 sub-steps of each
-piece (:func:`edge_energy`), so a long edge never exceeds the power limits at its fast end.
+Each edge has three realisations (:data:`REALISATIONS`) and the DP takes the best under the
+current multiplier: constant acceleration; the limit rate -- full traction along the
+tractive-effort curve up to v_b and then holding v_b, or holding v_a and then braking at the
+deceleration limit down to v_b (the Pontryagin arcs, so the minimum running time is flat-out
+driving to within a fraction of a speed step); and the electric brake at its limit, no
+friction (the arc the regeneration models favour: without it the DP mixes friction notches
+with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on ``N_SUB`` = 4
+sub-steps of each piece (:func:`edge_energy`), so a long edge never exceeds the power limits
+at its fast end.
 
 Running time: the Lagrangian J + lam T is minimised by one DP pass per multiplier lam; the
-multiplier is found by the hull (secant) method on the lower convex hull of (T, J) --
-the multiplier analogue of bisection -- until the hull facet that contains the target is
-found. The path returned is the optimum for its own time T* <= T (usually within a fraction
-of a second of it); weak duality bounds how much better the true optimum at T could be:
-``duality_gap_bound_J`` = J(T*) - max over the evaluated lam of [L(lam) - lam T] >= 0.
+first multiplier comes from the same search on a grid 4x coarser in distance and speed
+(:class:`_CoarseGuess`, 16x fewer nodes), then the bracket is closed by regula falsi in log(lam)
+and by the hull (secant) method on the lower convex hull of (T, J) -- the multiplier analogue
+of bisection. The hull's vertices alone would leave the path up to seconds short of the
+target where the front is nearly straight (under physical blending it is, at the electric
+brake's power limit), so every pass keeps its value function and its policy's time-to-go,
+and :meth:`_Graph.deviations` searches the paths one edge away from the pass's optimum (the
+base path up to a node, another edge, then the policy): the cheapest with time <= T, which
+meets T to within ``time_tol_s`` (0.02 s) in nearly all runs. Weak duality bounds how much
+better the true optimum at T could be: ``duality_gap_bound_J`` = J(path) - max over the
+evaluated lam of [L(lam) - lam T] >= 0; the search stops when it is below ``gap_tol`` (0.1 %)
+of the larger of |J| and the kinetic energy at the top speed. Arriving early is feasible
+(the train waits), so a path under T is a valid answer at T, and the bound covers the rest.
 ``time_penalty=mu`` minimises J + mu T directly (one point of the front per mu).
 
 What is left out: the jerk limit. Carrying it would make the acceleration part of the state
@@ -923,12 +939,13 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     regen_model : str, optional
         Override the vehicle's regeneration model.
     time_tol_s : float
-        The multiplier search stops when the path's time is within this of the target. [s]
+        The search stops when the path's time is within this of the target ... [s]
     gap_tol : float
-        ... or when the duality-gap bound is below this fraction of the net energy
-        (1 MJ at least). [-]
+        ... and its duality-gap bound is below this fraction of the larger of |net energy| and
+        the kinetic energy at the top speed (or when the bound alone is, and the hull holds
+        no vertex nearer the target). [-]
     lam_guess : float
-        First multiplier tried (then divided by 8 until the path is too slow). [J/s]
+        First multiplier where no coarser grid gives one. [J/s]
     max_passes : int
         DP passes at most in the multiplier search. [-]
 
@@ -1260,8 +1277,9 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     (0 at both ends, at most the line speed and speed limit), per interval a traction force
     F_t, an electric braking force F_e and a friction force F_f >= 0, constant over the
     interval, with M_ef (v_{n+1}^2 - v_n^2) / (2 h) = F_t - F_e - F_f - R_b(v_mean) - R_g and
-    dt = 2 h / (v_n + v_{n+1}). Bounds: F_t <= min(adhesion, eta P / v_mean) (SNCF
-    adhesion), acceleration <= ``accel_limit``, deceleration <= ``decel_limit``,
+    dt = 2 h / (v_n + v_{n+1}). Bounds, at each interval's mean speed as :func:`edge_energy`
+    evaluates them: F_t <= min(adhesion, eta P / v_mean) (SNCF adhesion), acceleration <=
+    ``accel_limit``, deceleration <= ``decel_limit``,
     F_e <= the electric brake's limit (power, adhesion, fade-out under ``"physical"``,
     M_ef a_max). The regenerated power is that of :func:`aalrt.blending.regen_power` for the
     ``"physical"`` and ``"constant"`` models, the no-load loss's max(., 0) smoothed over

@@ -8,8 +8,9 @@ Writes results/bench_driving.csv, one row per measurement:
 * ``whole_line``: every run of the line in both directions (44) x 5 running times
   (1, 1.03, 1.05, 1.10, 1.20 x the CBR run's time) with ``optimal_runs`` in a pool of 2
   processes (target: <= 60 s on 2 cores); ``grid`` names the grid;
-* ``casadi``: CasADi + IPOPT (``optimal_run_nlp``, 200 intervals) on three runs at the DP's
-  running time, its solve time and net energy beside the DP's.
+* ``casadi``: CasADi + IPOPT (``optimal_run_nlp``, 200 intervals, from its own start and from
+  the DP's profile, the better kept) on three runs (level, climb, descent) at the DP's running
+  time: its solve time and net energy beside the DP's time and net energy.
 
 Times are wall-clock on a shared machine; ``load`` records the 1-minute load average.
 
@@ -91,17 +92,25 @@ def main(quick: bool = False) -> pd.DataFrame:
             optimal_run_nlp = None
     if optimal_run_nlp is not None:
         for a, b, T in [("Ayat-2", "Ayat-1", 85.0), ("Meskel square-1", "Legehar", 95.0),
-                        ("Lideta", "Mexico square", 88.0)]:
+                        ("Legehar", "Meskel square-1", 70.0)]:
             s = line.segment(a, b)
             t0 = time.perf_counter()
             d = optimal_run(vehicle, s, running_time_s=T)
             t_dp = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            n = optimal_run_nlp(vehicle, s, d.time_s)
-            rows.append(dict(case="casadi", run=s.label, grid="200 intervals",
-                             seconds=time.perf_counter() - t0, dp_seconds=t_dp,
-                             net_MJ=n["net_energy_J"] / 1e6, dp_net_MJ=d.net_energy_J / 1e6,
-                             load=os.getloadavg()[0]))
+            best, t_nlp = None, 0.0
+            for init in (None, d):  # both starts, as tests/test_driving.py; the better kept
+                t0 = time.perf_counter()
+                try:
+                    n = optimal_run_nlp(vehicle, s, d.time_s, initial=init, smoothing_W=100.0)
+                except RuntimeError:
+                    n = None
+                t_nlp += time.perf_counter() - t0
+                if n is not None and (best is None or n["net_energy_J"] < best["net_energy_J"]):
+                    best = n
+            rows.append(dict(case="casadi", run=s.label, grid="200 intervals, 2 starts",
+                             seconds=t_nlp, dp_seconds=t_dp,
+                             net_MJ=best["net_energy_J"] / 1e6 if best else None,
+                             dp_net_MJ=d.net_energy_J / 1e6, load=os.getloadavg()[0]))
     df = pd.DataFrame(rows)
     df.to_csv(RESULTS / "bench_driving.csv", index=False)
     print(df.to_string(index=False))

@@ -262,7 +262,8 @@ class DrivingResult:
         One row per edge: s_start, s_end, v_start, v_end, t_end, regime, forces and energies.
     options : dict
         Grid, multiplier and diagnostics: ``ds_m``, ``dv_m_s``, ``lagrange_multiplier``
-        [J/s], ``duality_gap_bound_J``, ``target_time_s``, ``min_time_s``, ``passes``.
+        [J/s], ``duality_gap_bound_J``, ``target_time_s``, ``min_time_s`` (the grid's
+        minimum running time where the search needed it, else None), ``passes``.
     """
 
     segment: Segment
@@ -393,8 +394,7 @@ def _spans(max_span, dense):
 class _Graph:
     """Distance x speed grid, edge set and cost tables of one run (internal)."""
 
-    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, v_cap,
-                 full_span=1):
+    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span):
         L = float(segment.length_m)
         self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
         self.N = N = max(int(math.ceil(L / ds - 1e-9)), 1)
@@ -408,7 +408,7 @@ class _Graph:
         lim = lim_node.copy()
         lim[:-1] = np.minimum(lim[:-1], lim_step)
         lim[1:] = np.minimum(lim[1:], lim_step)
-        self.v_top = min(v_cap, float(np.max(lim)))
+        self.v_top = min(vehicle.line_speed, float(np.max(lim)))
         n_dv = max(int(round(self.v_top / dv)), 1)  # the top speed on the grid exactly
         self.dv = dv = self.v_top / n_dv
         self.J = J = n_dv + 1
@@ -434,13 +434,13 @@ class _Graph:
 
         def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
             k = np.ceil(dist / self.ds - 1e-9)
-            sel = np.isfinite(k) & (k > full_span) & (k <= max_span)
+            sel = np.isfinite(k) & (k > 1) & (k <= max_span)  # k = 1: edges (a)
             for j_, k_ in zip(j_idx[sel].tolist(), k[sel].astype(int).tolist(), strict=True):
                 extra[j_].append((k_, d_))
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
         # speed steps per span where the coast is fast, on descents)
-        for d_ in (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, -1, -2, -3, -4, -6):
+        for d_ in (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32, 40, -1, -2, -3, -4, -6):
             j_idx = jj[(jj + d_ >= 0) & (jj + d_ < J)]
             va_, vb_ = self.v[j_idx], self.v[j_idx + d_]
             r_b = running_resistance(0.5 * (va_ + vb_), vehicle)
@@ -476,25 +476,23 @@ class _Graph:
         edges = []
         for j in range(J):
             va = self.v[j]
-            row = []
-            for k in range(1, full_span + 1):  # (a) every speed step within reach over k steps
-                d_k = k * self.ds
-                hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * d_k) / dv)), J - 1) - j
-                lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * d_k, 0.0)) / dv))
-                row += [(k, d) for d in range(-max(lo, 0), max(hi, 0) + 1)
-                        if k == 1 or abs(d) >= 1]
+            # (a) every speed step within reach over one distance step
+            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * self.ds) / dv)), J - 1) - j
+            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * self.ds, 0.0)) / dv))
+            row = [(1, d) for d in range(-max(lo, 0), max(hi, 0) + 1)]
             for k in slow:  # (d) one speed step over k distance steps: the slow rates
-                row += [(k, d) for d in (1, -1) if 0 <= j + d < J and k > full_span]
-                if k % 2 and k <= 3 * full_span + 2:
+                row += [(k, d) for d in (1, -1) if 0 <= j + d < J]
+                if k in (3, 5):
                     row += [(k, d) for d in (2, -2) if 0 <= j + d < J]
             row += extra[j]
             row = list(dict.fromkeys(row))
             edges.append(row)
-        # speed levels in blocks, each with the edge table padded to its own widest row
+        # speed levels in blocks, each with the edge table padded to its own widest row (one
+        # block on small grids, where numpy's per-call overhead outweighs the padding)
         counts = np.array([len(r) for r in edges])
         self.blocks, start = [], 0
         for j in range(1, J + 1):
-            if j == J or counts[j] < 0.8 * counts[start:j].max():
+            if j == J or (J > 150 and counts[j] < 0.8 * counts[start:j].max()):
                 self.blocks.append((start, j))
                 start = j
         self.E = E = int(counts.max())
@@ -632,15 +630,15 @@ class _Graph:
         for base in bases:
             base = self._edge_index(base)
             for _ in range(rounds):
-                I = np.array([b[0] for b in base])
+                In = np.array([b[0] for b in base])
                 Jn = np.array([b[1] for b in base])
                 E0 = np.array([b[2] for b in base])
-                r = rows[I]
+                r = rows[In]
                 w_b, t_b = Wst[r, Jn, E0], Tst[r, Jn, E0]
                 F = np.r_[0.0, np.cumsum(w_b)][:-1]
                 tp = np.r_[0.0, np.cumsum(t_b)][:-1]
                 Kn, Dn = self.K[Jn], self.D[Jn]
-                nxt = np.minimum((I[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
+                nxt = np.minimum((In[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
                 lag = F[:, None] + Wst[r, Jn, :] + V[nxt]
                 tim = tp[:, None] + Tst[r, Jn, :] + tpol[nxt]
                 ok = self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
@@ -652,8 +650,8 @@ class _Graph:
                 c_new = float(cost[n, e])
                 if best is not None and c_new >= best[1] - 1e-9 * max(abs(best[1]), 1.0):
                     break
-                i, j = int(I[n]) + int(Kn[n, e]), int(Jn[n]) + int(Dn[n, e])
-                base = base[:n] + [(int(I[n]), int(Jn[n]), int(e))]
+                i, j = int(In[n]) + int(Kn[n, e]), int(Jn[n]) + int(Dn[n, e])
+                base = base[:n] + [(int(In[n]), int(Jn[n]), int(e))]
                 while i < N:
                     ee = int(choice[i, j])
                     base.append((i, j, ee))
@@ -797,7 +795,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     # braking: hold v_a first
     hold_end = np.where(lim_dn, np.maximum(d - d_dn, 0.0),
                         np.where(el_dn, np.maximum(d - d_el, 0.0), 0.0))
-    pieces.append((zero, hold_end, v_a, v_a, N_SUB))
+    pieces.append((zero, hold_end, v_a, v_a, 1))  # a hold: one sub-step is exact
     # constant rate (mode 0 or infeasible), or the braking at the deceleration limit
     c_start = np.where(lim_dn, hold_end, 0.0)
     c_end = np.where(use, np.where(lim_dn, d, 0.0), d)
@@ -809,7 +807,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
         length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
         pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
         pos = pos + length
-    pieces.append((pos, np.where(tr_up, d, pos), v_b, v_b, N_SUB))
+    pieces.append((pos, np.where(tr_up, d, pos), v_b, v_b, 1))
     # electric-limit braking: after the hold (slowing), or before holding v_b (gaining speed
     # under the brake on a descent)
     el_any = el_dn | el_up
@@ -819,7 +817,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
         end = np.where(el_dn & (q == N_SUB - 1), d, pos + length)  # close on the node
         pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
         pos = end
-    pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, N_SUB))
+    pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, 1))
     return pieces, ok
 
 
@@ -892,7 +890,7 @@ def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_pe
 def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model):
     if regen_model is not None and regen_model != vehicle.regen_model:
         vehicle = dataclasses.replace(vehicle, regen_model=regen_model)
-    return _Graph(vehicle, segment, ds, dv, receptivity, max_span, vehicle.line_speed)
+    return _Graph(vehicle, segment, ds, dv, receptivity, max_span)
 
 
 def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
@@ -953,7 +951,8 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     -------
     DrivingResult
         ``options`` holds ``lagrange_multiplier`` [J/s], ``duality_gap_bound_J``,
-        ``target_time_s``, ``min_time_s`` and ``passes``.
+        ``target_time_s``, ``min_time_s`` (None where the search did not need it) and
+        ``passes``.
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty)
     g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
@@ -1003,7 +1002,7 @@ class _CoarseGuess:
 
     def __init__(self, g, max_span, lam_guess, factor=4):
         ds, dv = g.ds * factor, g.dv * factor
-        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, g.vehicle.line_speed)
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span)
         self.search = _TimeSearch(gc, lam_guess)
 
     @classmethod
@@ -1118,6 +1117,7 @@ class _TimeSearch:
         else:
             lam = self.lam_guess
         tried = set()
+        n0 = len(self.points)
         while self.passes - start < max_passes:
             if lam in tried:
                 break  # the facet between hv and lv holds no other vertex
@@ -1163,8 +1163,13 @@ class _TimeSearch:
                 step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
                 lam = hv[0] / step if hv[0] > 100.0 else 0.0
             elif lv[1] - hv[1] > 0.3 and hv[0] > 0 and lv[0] > 0:
-                # a wide bracket: interpolate the time in log(lam) (regula falsi)
+                # a wide bracket: interpolate the time in log(lam) (regula falsi), or bisect
+                # in log(lam) when the last two passes fell on the same side (stagnation)
                 x = (T - hv[1]) / (lv[1] - hv[1])
+                if len(self.points) - n0 >= 2 and (
+                        (self.points[-1][1] <= T) == (self.points[-2][1] <= T)):
+                    x = 0.5
+                x = min(max(x, 0.05), 0.95)
                 lam = math.exp(math.log(hv[0]) + x * (math.log(lv[0]) - math.log(hv[0])))
             else:
                 lam = (hv[2] - lv[2]) / (lv[1] - hv[1])  # slope of the hull between them
@@ -1460,9 +1465,13 @@ def line_comparison(vehicle: Vehicle | None = None, line=None, factors=(1.0, 1.0
     jobs = [(vehicle, seg, tuple(factors), grid) for seg in line.runs()
             if include_open_end or not seg.is_open_end]
     if processes > 1:
+        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=processes) as pool:
+        # spawned, not forked: a forked worker shares the Jupyter kernel's sockets, and the
+        # kernel can lose its messages when the workers exit (the notebook then hangs)
+        with ProcessPoolExecutor(max_workers=processes,
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
             parts = list(pool.map(_compare_job, jobs))
     else:
         parts = [_compare_job(j) for j in jobs]
@@ -1472,16 +1481,10 @@ def line_comparison(vehicle: Vehicle | None = None, line=None, factors=(1.0, 1.0
 def trip_totals(table: pd.DataFrame) -> pd.DataFrame:
     """Whole end-to-end trips per direction and strategy from :func:`line_comparison`, with
     ``extra_time_s`` and ``net_saving_MJ`` against ``"cbr"`` (the input of
-    :func:`aalrt.tradeoff.annual_estimate`)."""
-    tot = (table.groupby(["direction", "strategy"], sort=False)
-           .agg(runs=("run", "count"), time_s=("time_s", "sum"),
-                traction_MJ=("traction_MJ", "sum"), regen_MJ=("regen_MJ", "sum"),
-                net_MJ=("net_MJ", "sum"), coasting_m=("coasting_m", "sum"),
-                braking_m=("braking_m", "sum")).reset_index())
-    base = tot[tot.strategy == "cbr"].set_index("direction")
-    tot["extra_time_s"] = tot.time_s - tot.direction.map(base.time_s)
-    tot["net_saving_MJ"] = tot.direction.map(base.net_MJ) - tot.net_MJ
-    return tot.rename(columns={"strategy": "braking"})
+    :func:`aalrt.tradeoff.annual_estimate`; summed by :func:`aalrt.tradeoff.sum_trips`)."""
+    from .tradeoff import sum_trips
+
+    return sum_trips(table.rename(columns={"strategy": "braking"}), "cbr")
 
 
 __all__ = ["REGIMES", "DrivingResult", "compare_run", "edge_energy", "flat_out",

@@ -25,6 +25,7 @@ nominal parameters under each regeneration model of :mod:`aalrt.blending`.
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
@@ -156,7 +157,8 @@ def monte_carlo(n: int = 100, seed: int = 0, executor: Executor | None = None,
     """
     samples = sample(n, np.random.default_rng(seed), ranges)
     own = executor is None
-    executor = executor or ProcessPoolExecutor()
+    # spawned workers (not forked): safe inside a Jupyter kernel (see driving.line_comparison)
+    executor = executor or ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn"))
     try:
         rows = list(executor.map(evaluate, samples))
     finally:

@@ -83,14 +83,23 @@ def trip_totals(vehicle: Vehicle | None = None, line: Line | None = None,
             continue
         for b in brakings:
             rows.append(simulate_run(vehicle, seg, b, **run_options).summary())
-    runs = pd.DataFrame(rows)
+    return sum_trips(pd.DataFrame(rows), brakings[0])
+
+
+def sum_trips(runs: pd.DataFrame, base: str) -> pd.DataFrame:
+    """Sum a table of runs (one row per run and ``braking``) into whole trips per direction.
+
+    Columns summed where present: time_s, braking_time_s, traction_MJ, regen_MJ, net_MJ,
+    coasting_m, braking_m; ``runs`` counts the rows. ``extra_time_s`` and ``net_saving_MJ``
+    are relative to the rows whose ``braking`` is ``base``.
+    """
+    cols = [c for c in ("time_s", "braking_time_s", "traction_MJ", "regen_MJ", "net_MJ",
+                        "coasting_m", "braking_m") if c in runs.columns]
     tot = (runs.groupby(["direction", "braking"], sort=False)
-               .agg(runs=("run", "count"), time_s=("time_s", "sum"),
-                    braking_time_s=("braking_time_s", "sum"), traction_MJ=("traction_MJ", "sum"),
-                    regen_MJ=("regen_MJ", "sum"), net_MJ=("net_MJ", "sum")).reset_index())
-    base = tot[tot.braking == brakings[0]].set_index("direction")
-    tot["extra_time_s"] = tot.time_s - tot.direction.map(base.time_s)
-    tot["net_saving_MJ"] = tot.direction.map(base.net_MJ) - tot.net_MJ
+               .agg(runs=("run", "count"), **{c: (c, "sum") for c in cols}).reset_index())
+    ref = tot[tot.braking == base].set_index("direction")
+    tot["extra_time_s"] = tot.time_s - tot.direction.map(ref.time_s)
+    tot["net_saving_MJ"] = tot.direction.map(ref.net_MJ) - tot.net_MJ
     return tot
 
 
@@ -116,4 +125,4 @@ def annual_estimate(totals: pd.DataFrame, trips_per_day: float = 100.0,
     return df
 
 
-__all__ = ["annual_estimate", "front_energy_at", "pareto_front", "trip_totals"]
+__all__ = ["annual_estimate", "front_energy_at", "pareto_front", "sum_trips", "trip_totals"]

@@ -103,7 +103,7 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
     v = aalrt.Vehicle.aalrt()
     seg = aalrt.Segment("A", "B", 14.0, 0.5, 0, "forward", 2.0)
     lam = 2e4
-    g = _Graph(v, seg, 2.0, 0.5, 1.0, 3, v.line_speed)
+    g = _Graph(v, seg, 2.0, 0.5, 1.0, 3)
     assert g.N == 7 and g.J == 5
     path, obj = g.solve(lam)
     G = float(grade_resistance(seg.gradient_deg, v))
@@ -144,13 +144,13 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # receptivity 1) on the default grid (1 m, 0.05 m/s) and on the grid with both steps halved
 # (0.5 m, 0.025 m/s): measured and pinned.
 CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
-    ("Ayat-2", "Ayat-1"): (7.66123, 7.65487),  # -0.042 %, t -0.001/-0.000 s, 10.5/1.1 kJ
-    ("Ayat-1", "Ayat-2"): (7.45254, 7.44456),  # -0.053 %, t -0.000/-0.000 s, 4.0/0.2 kJ
-    ("Mazoria", "Chemical Co."): (11.84537, 11.85497),  # +0.056 %, t 0/0 s, 7.2/9.5 kJ
-    ("Chemical Co.", "Mazoria"): (3.02193, 3.01509),  # -0.060 %, t 0/0 s, 18.3/4.2 kJ
+    ("Ayat-2", "Ayat-1"): (7.66123, 7.65893),  # -0.015 %, t -0.001/-0.000 s, 10.5/5.0 kJ
+    ("Ayat-1", "Ayat-2"): (7.45254, 7.44456),  # -0.053 %, t 0/0 s, 4.0/0.2 kJ
+    ("Mazoria", "Chemical Co."): (11.84418, 11.85497),  # +0.063 %, t 0/0 s, 11.8/9.5 kJ
+    ("Chemical Co.", "Mazoria"): (3.00814, 3.01700),  # +0.078 %, t 0/0 s, 4.7/6.2 kJ
     ("Meskel square-1", "Legehar"): (35.16852, 35.17841),  # +0.028 %, -0.009/-0.279 s,
     #                                                         22.6/31.2 kJ
-    ("Legehar", "Meskel square-1"): (-9.06194, -9.06685),  # -0.044 %, t 0/0 s, 6.8/10.1 kJ
+    ("Legehar", "Meskel square-1"): (-9.06630, -9.07030),  # -0.036 %, t 0/0 s, 5.3/5.4 kJ
 }
 
 
@@ -159,9 +159,9 @@ def test_grid_convergence_pinned(line, vehicle):
     fixed running time by < 0.1 % of the energy the driving moves around -- the run's
     traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
     larger (the descents, whose supply energy is small) -- on the thesis's six runs
-    (measured: 0.03-0.06 %). Each path takes at most the target time, and its duality-gap
+    (measured: 0.015-0.078 %). Each path takes at most the target time, and its duality-gap
     bound (how much better the grid's optimum at exactly that time could be) is below 0.2 %
-    of the same scale (measured: 0.002-0.16 %): the path meets the time within 0.02 s
+    of the same scale (measured: 0.002-0.10 %): the path meets the time within 0.02 s
     (time_tol_s) on 11 of the 12, and on the 12th (the climb at 0.5 m, 0.28 s early) the
     bound covers it."""
     from aalrt.run import simulate_run

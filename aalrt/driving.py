@@ -568,6 +568,7 @@ class _Graph:
         choice = np.zeros((N, J), dtype=np.int32)
         rows = self.row_of_stage
         ok = self.node_ok
+        masked = ~ok.all(axis=1)
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
@@ -580,7 +581,8 @@ class _Graph:
                 arg = cand.argmin(axis=1)
                 V[base + a:base + b] = cand.ravel()[flat + arg]
                 choice[i, a:b] = arg
-            V[base:base + J][~ok[i]] = np.inf
+            if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
+                V[base:base + J][~ok[i]] = np.inf
         obj = V[0]
         if not np.isfinite(obj):
             raise ValueError(
@@ -698,8 +700,15 @@ class _Graph:
         return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv)
 
     def totals(self, path):
-        e, _ = self.evaluate(path)
-        return float(np.sum(e["dt"])), float(np.sum(e["cost"]))
+        """(time [s], cost [J]) of a path, summed from the edge tables (the numbers the DP
+        minimised; :meth:`evaluate` recomputes them piece by piece, equal to round-off)."""
+        t = c = 0.0
+        rows = self.row_of_stage
+        for (i, j, e), (*_, mode) in zip(self._edge_index(path), path, strict=True):
+            c_tab, t_tab = self.tables[rows[i]][mode]
+            c += float(c_tab[j, e])
+            t += float(t_tab[j, e])
+        return t, c
 
 
 def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):

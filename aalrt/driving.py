@@ -997,7 +997,13 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
     for T in times:
         if at_least_minimum and (search.fast is not None or T < search.guess_t_fast() + 1.0):
             T = max(T, search.t_fast)
-        path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+        try:
+            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+        except ValueError:
+            if not (at_least_minimum and search.fast is not None and T < search.fast[0]):
+                raise
+            T = search.fast[0]  # below the grid's minimum after all: raised to it
+            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
                     time_penalty=None, **info)
         out.append(_result(g, path, "optimal", r, opts))

@@ -322,3 +322,21 @@ def test_collocation_nlp_agrees(line, model):
         assert best["time_s"] == pytest.approx(dp.time_s, rel=1e-6)
         scale = max(abs(dp.net_energy_J), v.kinetic_energy_at_line_speed_J)
         assert abs(best["net_energy_J"] - dp.net_energy_J) <= 5e-3 * scale, (seg.label, model)
+
+
+def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
+    """optimal_runs(..., at_least_minimum=True): a target below the grid's minimum running
+    time is driven at that minimum (flat-out), one above it as asked; without the flag the
+    same target is an error naming the minimum."""
+    from aalrt.driving import optimal_runs
+
+    seg = line.segment("Ayat-2", "Ayat-1")
+    t_min = minimum_running_time(vehicle, seg, **GRID)
+    low, ok = optimal_runs(vehicle, seg, [0.9 * t_min, 1.05 * t_min], at_least_minimum=True,
+                           **GRID)
+    assert low.options["target_time_s"] == pytest.approx(t_min)
+    assert low.time_s == pytest.approx(t_min, abs=1e-6)
+    assert ok.options["target_time_s"] == pytest.approx(1.05 * t_min)
+    assert ok.time_s <= 1.05 * t_min + 1e-6 and ok.net_energy_J < low.net_energy_J
+    with pytest.raises(ValueError, match=f"minimum running time {t_min:.2f} s"):
+        optimal_runs(vehicle, seg, [0.9 * t_min], **GRID)

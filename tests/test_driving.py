@@ -340,3 +340,22 @@ def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
     assert ok.time_s <= 1.05 * t_min + 1e-6 and ok.net_energy_J < low.net_energy_J
     with pytest.raises(ValueError, match=f"minimum running time {t_min:.2f} s"):
         optimal_runs(vehicle, seg, [0.9 * t_min], **GRID)
+
+
+def test_dp_approaches_the_converged_nlp_from_above(line):
+    """Level run, constant model, 85 s: the collocation NLP has converged by 400 intervals
+    (400 -> 800 moves it by < 0.01 %), and the DP approaches it from above as its grid is
+    refined -- 0.23 % above at 1 m, 0.15 % at 0.5 m (measured): the 1 m grid's own error
+    against the continuous optimum is about 0.2 %, more than one halving of the grid shows."""
+    pytest.importorskip("casadi")
+    from aalrt.driving import optimal_run_nlp
+
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = line.segment("Ayat-2", "Ayat-1")
+    dp1 = optimal_run(v, seg, running_time_s=85.0)
+    dp05 = optimal_run(v, seg, running_time_s=85.0, ds=0.5, dv=0.025)
+    nlp = [optimal_run_nlp(v, seg, dp1.time_s, n_intervals=n, smoothing_W=100.0)["net_energy_J"]
+           for n in (400, 800)]
+    assert abs(nlp[1] - nlp[0]) < 1e-4 * abs(nlp[1])
+    assert dp1.net_energy_J > dp05.net_energy_J > nlp[1]
+    assert dp1.net_energy_J - nlp[1] < 3e-3 * nlp[1]

@@ -810,7 +810,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     c_end = np.where(use, np.where(lim_dn, d, 0.0), d)
     pieces.append((c_start, c_end, v_a, v_b, N_SUB))
     # accelerating: the traction curve, then hold v_b
-    tr_up = use & up
+    tr_up = use & up & (mode == 1)
     pos = zero.copy()
     for q in range(N_SUB):
         length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
@@ -881,6 +881,10 @@ def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_pe
         raise ValueError(f"ds={ds:g} m is too coarse for run {segment.label} of {L:g} m: the "
                          f"grid needs at least 10 distance steps (ds <= {L / 10:g} m)")
     _, lim, _ = _track(segment, np.linspace(0.0, L, 201))
+    if np.any(np.isnan(lim)):
+        k = int(np.flatnonzero(np.isnan(lim))[0])
+        raise ValueError(f"segment {segment.label}: speed limit nan at s={k * L / 200:g} m; a "
+                         f"speed limit must be a number > 0 (or none)")
     if np.any(lim <= 0):
         k = int(np.flatnonzero(lim <= 0)[0])
         raise ValueError(f"segment {segment.label}: speed limit {lim[k]:g} m/s at s="
@@ -891,9 +895,15 @@ def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_pe
                          f"steps below the top speed {v_top:g} m/s (dv <= {v_top / 10:g} m/s)")
     if running_time_s is not None and time_penalty is not None:
         raise ValueError("give running_time_s or time_penalty, not both")
-    if time_penalty is not None and not (float(time_penalty) >= 0):
-        raise ValueError(f"time_penalty must be >= 0 [J/s], got {time_penalty!r}")
+    if time_penalty is not None and not (0 <= float(time_penalty) < math.inf):
+        raise ValueError(f"time_penalty must be finite and >= 0 [J/s], got {time_penalty!r}")
     return r
+
+
+def _check_search(max_span, max_passes=1):
+    for name, val, least in (("max_span", max_span, 1), ("max_passes", max_passes, 1)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {val!r}")
 
 
 def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model):
@@ -964,6 +974,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
         ``passes``.
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty)
+    _check_search(max_span, max_passes)
     g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
     opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=running_time_s,
                 time_penalty=time_penalty)
@@ -990,7 +1001,10 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
     running time is raised to it (instead of the error); returns one :class:`DrivingResult`
     per running time (``options["target_time_s"]`` the target used)."""
     times = [float(t) for t in np.atleast_1d(running_times_s)]
+    if not times:
+        raise ValueError("running_times_s is empty: give at least one running time [s]")
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, times[0], None)
+    _check_search(max_span, max_passes)
     g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     out = []
@@ -1036,10 +1050,15 @@ class _CoarseGuess:
         return max(info["lagrange_multiplier"], 0.0)
 
     def time_at(self, lam):
+        """The coarse optimum's running time at lam [s], or None where the coarse grid has
+        no feasible path (its error would name the coarse grid, not the caller's)."""
         for p in self.search.points:
             if p[0] == lam:
                 return p[1]
-        t, _c, _o, _p = self.search._eval(lam)
+        try:
+            t, _c, _o, _p = self.search._eval(lam)
+        except ValueError:
+            return None
         return t
 
 
@@ -1167,8 +1186,8 @@ class _TimeSearch:
                     break
             if (hv is None or lv is None) and self.guess is not None and len(tried) == 1:
                 # one side only: shift the coarse front by the grids' time offset at lam
-                shift = t - self.guess.time_at(lam)
-                lam_c = float(self.guess.guess(T - shift))
+                t_c = self.guess.time_at(lam)
+                lam_c = float(self.guess.guess(T - (t - t_c))) if t_c is not None else 0.0
                 lam = lam_c if lam_c not in tried and lam_c > 0 else lam * (
                     1.25 if hv is None else 0.8)
             elif hv is None:  # every pass too slow: a larger multiplier
@@ -1229,6 +1248,10 @@ def optimal_front(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
                       options.get("dv", 0.05), None, 0.0)
     if penalties is None:
         penalties = np.r_[0.0, np.geomspace(1e3, 2e6, n_points - 1)]
+    for mu in penalties:
+        if not (0 <= float(mu) < math.inf):
+            raise ValueError(f"penalties must be finite and >= 0 [J/s], got {mu!r}")
+    _check_search(options.get("max_span", 48))
     g = _graph(vehicle, segment, r, options.get("ds", 1.0), options.get("dv", 0.05),
                options.get("max_span", 48), options.get("regen_model"))
     rows = []
@@ -1251,7 +1274,8 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
 
     The speed at each position is the lower of the full-traction curve from the start
     (tractive effort and ``accel_limit``), the full-braking curve back from the end
-    (``decel_limit``) and the speed limit, integrated in steps of ``ds`` in v^2
+    (``decel_limit``, into the stop and ahead of every lower limit) and the speed limit,
+    integrated in steps of ``ds`` in v^2
     (v_b^2 = v_a^2 + 2 a(v_a) ds). The minimum running time. [s]
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, 0.05, None, None)
@@ -1278,7 +1302,10 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
             a = min((f - float(running_resistance(vm, vehicle)) - tf[i]) / m,
                     vehicle.accel_limit)
         fwd[i + 1] = min(math.sqrt(max(v * v + 2 * a * h, 0.0)), lim[i + 1])
-    bwd = np.sqrt(2 * vehicle.decel_limit * (L - s))
+    bwd = np.empty(N + 1)  # braking at decel_limit into the stop and ahead of lower limits
+    bwd[N] = 0.0
+    for i in range(N - 1, -1, -1):
+        bwd[i] = min(lim[i], math.sqrt(bwd[i + 1] ** 2 + 2 * vehicle.decel_limit * h))
     v = np.minimum(np.minimum(fwd, bwd), lim)
     v[0] = v[-1] = 0.0
     e = edge_energy(vehicle, v[:-1], v[1:], np.full(N, h), grad, tf, r)

@@ -150,7 +150,7 @@ CONVERGENCE = {  # measured: change of the scale below, time against the target,
     ("Chemical Co.", "Mazoria"): (3.00814, 3.01700),  # +0.078 %, t 0/0 s, 4.7/6.2 kJ
     ("Meskel square-1", "Legehar"): (35.16852, 35.17841),  # +0.028 %, -0.009/-0.279 s,
     #                                                         22.6/31.2 kJ
-    ("Legehar", "Meskel square-1"): (-9.06630, -9.07030),  # -0.036 %, t 0/0 s, 5.3/5.4 kJ
+    ("Legehar", "Meskel square-1"): (-9.06838, -9.07379),  # -0.048 %, t 0/0 s, 8.1/4.6 kJ
 }
 
 
@@ -181,23 +181,33 @@ def test_grid_convergence_pinned(line, vehicle):
 
 
 # ------------------------------------------------------------------ ledger
-def test_ledger_balances_and_energies_add_up(line, vehicle):
-    for a, b in [("Meskel square-1", "Legehar"), ("Lideta", "Mexico square")]:
-        seg = line.segment(a, b)
-        res = optimal_run(vehicle, seg, running_time_s=100.0, **GRID)
-        led = res.ledger()
-        assert abs(res.ledger_residual_J()) < 1e-9 * led.traction_work_J
-        st = res.steps
-        assert res.net_energy_J == pytest.approx(res.traction_energy_J - res.regen_used_J)
-        assert res.regen_used_J <= res.regen_energy_J + 1e-6
-        assert res.distance_m == pytest.approx(seg.length_m)
-        assert st.v_start.iloc[0] == 0.0 and st.v_end.iloc[-1] == 0.0
-        assert set(st.regime) <= set(REGIMES)
-        # electric brake work = regeneration + conversion loss >= regeneration
-        assert led.electric_brake_work_J >= res.regen_energy_J
-        s = res.summary()
-        for key in ("time_s", "traction_MJ", "regen_MJ", "net_MJ", "coasting_m", "braking_m"):
-            assert np.isfinite(s[key])
+@pytest.mark.parametrize("a,b,T", [("Meskel square-1", "Legehar", 100.0),
+                                   ("Lideta", "Mexico square", 100.0),
+                                   # steep descents with time to spare: the train gains speed
+                                   # under the electric brake (realisation 2 of an up edge)
+                                   ("Legehar", "Meskel square-1", 127.0),
+                                   ("Lideta", "Coca cola", None)])
+def test_ledger_balances_and_energies_add_up(line, vehicle, a, b, T):
+    seg = line.segment(a, b)
+    res = optimal_run(vehicle, seg, running_time_s=T, **GRID)
+    st0 = res.steps  # the pieces tile the run: contiguous, from 0 to its length
+    assert st0.s_start.iloc[0] == 0.0
+    np.testing.assert_allclose(st0.s_start.to_numpy()[1:], st0.s_end.to_numpy()[:-1],
+                               atol=1e-9)
+    assert (st0.s_end - st0.s_start).sum() == pytest.approx(seg.length_m, abs=1e-6)
+    led = res.ledger()
+    assert abs(res.ledger_residual_J()) < 1e-9 * max(led.traction_work_J, 1e6)
+    st = res.steps
+    assert res.net_energy_J == pytest.approx(res.traction_energy_J - res.regen_used_J)
+    assert res.regen_used_J <= res.regen_energy_J + 1e-6
+    assert res.distance_m == pytest.approx(seg.length_m)
+    assert st.v_start.iloc[0] == 0.0 and st.v_end.iloc[-1] == 0.0
+    assert set(st.regime) <= set(REGIMES)
+    # electric brake work = regeneration + conversion loss >= regeneration
+    assert led.electric_brake_work_J >= res.regen_energy_J
+    s = res.summary()
+    for key in ("time_s", "traction_MJ", "regen_MJ", "net_MJ", "coasting_m", "braking_m"):
+        assert np.isfinite(s[key])
 
 
 # -------------------------------------------------------------- monotone
@@ -287,6 +297,33 @@ def test_bad_input_errors(line, vehicle):
         optimal_run(vehicle, dataclasses.replace(seg, speed_limit=0.0), running_time_s=90.0)
     with pytest.raises(TypeError, match="aalrt.Vehicle"):
         optimal_run("AALRT", seg, running_time_s=90.0)
+    with pytest.raises(ValueError, match="speed limit nan"):
+        optimal_run(vehicle, dataclasses.replace(seg, speed_limit=float("nan")), 90.0)
+    with pytest.raises(ValueError, match="time_penalty must be finite and >= 0.*inf"):
+        optimal_run(vehicle, seg, time_penalty=float("inf"))
+    with pytest.raises(ValueError, match="penalties must be finite and >= 0.*-100000"):
+        aalrt.driving.optimal_front(vehicle, seg, penalties=[-1e5])
+    with pytest.raises(ValueError, match="max_span must be an integer >= 1, got 0"):
+        optimal_run(vehicle, seg, 85.0, max_span=0)
+    with pytest.raises(ValueError, match="max_passes must be an integer >= 1, got 0"):
+        optimal_run(vehicle, seg, 85.0, max_passes=0)
+    with pytest.raises(ValueError, match="running_times_s is empty"):
+        aalrt.driving.optimal_runs(vehicle, seg, [])
+
+
+def test_flat_out_brakes_ahead_of_a_lower_speed_limit(vehicle):
+    """On the profiled example line (limit drops), flat-out driving brakes at the
+    deceleration limit before each lower limit (it once dropped speed within one 0.1 m step,
+    at -747 m/s^2), and never exceeds the limit."""
+    from aalrt.vehicle import data_dir
+
+    line = aalrt.Line.from_file(data_dir() / "lines" / "example_ttobench.json")
+    for run in line.runs():
+        fo = flat_out(vehicle, run)
+        st = fo.steps
+        assert st.accel.min() >= -vehicle.decel_limit * (1 + 1e-9), run.label
+        lim = np.asarray(run.speed_limit_at(st.s_end.to_numpy()), dtype=float)
+        assert np.all(st.v_end.to_numpy() <= lim + 1e-3), run.label
 
 
 # ---------------------------------------------------------- CasADi + IPOPT

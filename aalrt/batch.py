@@ -22,7 +22,9 @@ Never a wrong number
   order (line order, both directions), so mixed configurations are visible.
 * **Merge checks.** ``summary.csv`` takes a run's numbers only if the run's metadata is the
   cache key of the parameters asked for and the CSV is the one it describes; otherwise the
-  run is reported failed. Its ``computed`` column says when each result was computed.
+  run is reported failed. A result kept because it was up to date reads ``ok`` there like
+  one computed now; the ``computed`` column says when each result was computed (the
+  printed status line says how many were kept).
 * **Lock.** One batch at a time per results folder (``<out>/.batch.lock``); a second one
   stops with :class:`BatchLocked`, naming the process that holds it. A lock left by a dead
   process on this machine is taken over. The lock carries a token that a worker checks
@@ -169,12 +171,16 @@ def _papermill_engine() -> str:
 
 
 def _execute_notebook(src: Path, dst: Path, parameters: dict, kernel: str,
-                      timeout_s: float, cancel_path: Path | None = None) -> None:
-    """papermill ``src`` -> ``dst`` with the batch's engine and a cell timeout [s]."""
+                      timeout_s: float, cancel_path: Path | None = None,
+                      progress: bool = False) -> None:
+    """papermill ``src`` -> ``dst`` with the batch's engine and a cell timeout [s];
+    ``progress`` shows papermill's bar over the cells (the whole-line notebook, which runs
+    alone for minutes)."""
     import papermill as pm
 
     pm.execute_notebook(str(src), str(dst), kernel_name=kernel, parameters=parameters,
-                        progress_bar=False, cwd=str(NOTEBOOKS), engine_name=_papermill_engine(),
+                        progress_bar=progress, cwd=str(NOTEBOOKS),
+                        engine_name=_papermill_engine(),
                         execution_timeout=timeout_s,
                         cancel_path=str(cancel_path) if cancel_path else None)
 
@@ -275,16 +281,18 @@ def _run_name(params: dict) -> str:
 # ------------------------------------------------------------------ parameters
 def _check_params(p: dict, where: str) -> dict:
     """Validate one run's parameters; returns them normalised (types the notebook expects)."""
-    from ._validation import check_int
+    import numpy as np
+
+    from ._validation import check_int, show
 
     p = dict(p)
     load = p["passenger_load_kg"]
-    if isinstance(load, bool) or not isinstance(load, (int, float)):
-        raise TypeError(f"{where}: passenger_load_kg must be a number [kg], got {load!r}")
+    if isinstance(load, (bool, np.bool_)) or not isinstance(load, (int, float, np.number)):
+        raise TypeError(f"{where}: passenger_load_kg must be a number [kg], got {show(load)}")
     load = float(load)
     if not math.isfinite(load) or load < 0:
         raise ValueError(f"{where}: passenger_load_kg must be a finite load >= 0 kg, "
-                         f"got {load!r}")
+                         f"got {show(load)}")
     p["passenger_load_kg"] = load
     if p["accounting"] not in ACCOUNTINGS:
         raise ValueError(f"{where}: accounting must be one of {list(ACCOUNTINGS)}, "
@@ -612,7 +620,10 @@ def _records_frame(records: list[dict], line: Line | None = None) -> pd.DataFram
                   for s in line.runs()} if line is not None else {}
     for rec in records:
         params = {k: rec.get(k, "") for k in PARAM_COLUMNS}
-        meta = dict(status=rec["status"], error=rec.get("error", ""),
+        # a result kept because it was up to date is as good as one computed now: its row
+        # says "ok" and ``computed`` says when (the batch's status line counts the skips)
+        status = "ok" if rec["status"] == "skipped (up to date)" else rec["status"]
+        meta = dict(status=status, error=rec.get("error", ""),
                     computed=rec.get("computed", ""), notebook=rec.get("notebook", ""))
         if rec["status"] in ("ok", "skipped (up to date)") and Path(rec["csv"]).is_file():
             df = pd.read_csv(rec["csv"]).rename(columns=UNIT_NAMES)
@@ -779,7 +790,8 @@ def run_batch(runs: list[dict] | None = None, out_dir: str | Path | None = None,
             if progress:
                 print(f"whole line: executing {LINE_NOTEBOOK.name} on {summary_path} ...",
                       flush=True)
-            whole = _execute_line_notebook(out_dir, summary_path, base, kernel, timeout_s)
+            whole = _execute_line_notebook(out_dir, summary_path, base, kernel, timeout_s,
+                                           progress=progress)
         status = _status_line(records, whole)
         print(f"{status}; wrote {summary_path}")
     summary.attrs["records"] = records
@@ -812,9 +824,14 @@ def _claim(out_dir: Path, base: dict) -> None:
 
 
 def _check_timeout(value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+    import numpy as np
+
+    from ._validation import show
+
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)) \
             or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"cell_timeout_s must be a positive number of seconds, got {value!r}")
+        raise ValueError(f"cell_timeout_s must be a positive number of seconds, got "
+                         f"{show(value)}")
     return float(value)
 
 
@@ -930,7 +947,7 @@ def _verified(rec: dict) -> dict:
 
 
 def _execute_line_notebook(out_dir: Path, summary_path: Path, base: dict, kernel: str,
-                           timeout_s: float = CELL_TIMEOUT_S) -> str:
+                           timeout_s: float = CELL_TIMEOUT_S, progress: bool = False) -> str:
     """Execute ``07_whole_line`` on the summary into ``out_dir``; returns "ok" or the error."""
     final = out_dir / "07_whole_line.ipynb"
     tmp = out_dir / f".07_whole_line.partial-{os.getpid()}.ipynb"
@@ -939,7 +956,7 @@ def _execute_line_notebook(out_dir: Path, summary_path: Path, base: dict, kernel
                                                    output_dir=str(out_dir),
                                                    line_file=base["line_file"],
                                                    vehicle_file=base["vehicle_file"]),
-                          kernel, timeout_s)
+                          kernel, timeout_s, progress=progress)
         os.replace(tmp, final)
         return "ok"
     except Exception as err:
@@ -967,9 +984,9 @@ def _parser() -> argparse.ArgumentParser:
                          "or 'FROM->TO' in quotes (unquoted, the shell takes '>' for a "
                          "redirection); an empty side is the open end; every run of the "
                          "line by default")
-    ap.add_argument("--line", default="", metavar="FILE",
+    ap.add_argument("--line", default=None, metavar="FILE",
                     help="line file (.csv or TTOBench .json); AALRT by default")
-    ap.add_argument("--vehicle", default="", metavar="FILE",
+    ap.add_argument("--vehicle", default=None, metavar="FILE",
                     help="vehicle file (.yaml or TTOBench .json); AALRT's by default")
     ap.add_argument("--force", action="store_true", help="re-run up-to-date runs")
     ap.add_argument("--workers", type=int, default=None, help="process pool size (>= 1)")
@@ -1020,6 +1037,10 @@ def main(argv=None) -> int:
         ap.error(f"--timeout must be a positive number of seconds, got {args.timeout:g}")
     if not (math.isfinite(args.load) and args.load >= 0):
         ap.error(f"--load must be a finite passenger load >= 0 kg, got {args.load:g}")
+    for opt, value in (("--line", args.line), ("--vehicle", args.vehicle), ("--out", args.out)):
+        if value is not None and not value.strip():  # e.g. --line "$LINE" with LINE unset
+            ap.error(f"{opt} was given an empty name; name a file (or leave {opt} out for "
+                     f"the default)")
     for opt, value in (("--line", args.line), ("--vehicle", args.vehicle)):
         if value and not Path(value).is_file():
             ap.error(f"{opt} {value!r} is not a file")
@@ -1059,7 +1080,7 @@ def main(argv=None) -> int:
                             whole_line=not args.no_whole_line, accounting=args.accounting,
                             regen_model=args.regen_model,
                             passenger_load_kg=args.load, seeds=args.seeds,
-                            line_file=args.line, vehicle_file=args.vehicle,
+                            line_file=args.line or "", vehicle_file=args.vehicle or "",
                             cell_timeout_s=args.timeout)
     except KeyboardInterrupt:
         return 130

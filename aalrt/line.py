@@ -610,7 +610,9 @@ class Line:
         except KeyError:
             close = difflib.get_close_matches(_key(name), list(self._lookup), n=1, cutoff=0.5)
             hint = f" Closest match: {self.stations[self._lookup[close[0]]]!r}." if close else ""
-            raise ValueError(f"unknown station {name!r} on line {self.name}.{hint} "
+            from ._validation import show
+
+            raise ValueError(f"unknown station {show(name)} on line {self.name}.{hint} "
                              f"Valid names: {', '.join(self.stations)}") from None
 
     def segment(self, from_station: str, to_station: str | None) -> Segment:
@@ -641,6 +643,9 @@ class Line:
             return self._forward(i)
         if i == j + 1:
             return self._forward(j).reversed()
+        if i == j:
+            raise ValueError(f"from_station and to_station both name {self.stations[i]!r}: a "
+                             f"run goes from one station to a neighbouring one")
         raise ValueError(
             f"{self.stations[i]!r} and {self.stations[j]!r} are not neighbouring stations "
             f"(rows {i + 1} and {j + 1}); aalrt models one inter-station run at a time"

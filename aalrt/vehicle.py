@@ -380,7 +380,7 @@ class Vehicle:
         for name in ("regen_chain_efficiency", "regen_constant", "transfer_efficiency"):
             eff = float(getattr(self, name))
             if not 0 < eff <= 1:
-                raise ValueError(f"{name} must lie in (0, 1] (an efficiency), got {eff!r}")
+                raise ValueError(f"{name} must lie in (0, 1] (an efficiency), got {eff:g}")
         if not float(self.rotary_mass_coefficient) >= 1:
             raise ValueError(f"rotary_mass_coefficient must be >= 1 (k_m = M_ef / M of "
                              f"eq. 2.69: rotating parts add inertia), got "

@@ -79,6 +79,13 @@ def run(runs, out, **kw):
                                progress=False, **kw)
 
 
+def how(summary):
+    """What this batch did with each run: its records' statuses ("ok": computed now,
+    "skipped (up to date)": the result on disk was kept). summary.csv's own status column
+    says "ok" for both, and ``computed`` says when."""
+    return {r["status"] for r in summary.attrs["records"]}
+
+
 def statuses(summary):
     return dict(zip(summary.from_station + "->" + summary.to_station, summary.status,
                     strict=True))
@@ -103,15 +110,15 @@ def test_old_metadata_is_removed_before_a_run_and_results_are_written_aside(tmp_
     # a run killed after writing its results but before its metadata: re-run, not skipped
     meta.unlink()
     again = run([AYAT], tmp_path)
-    assert set(again.status) == {"ok"}
+    assert how(again) == {"ok"}
     # results rewritten behind the metadata's back (a half-done run of another batch)
     zero = pd.read_csv(csv)
     assert zero.kinetic_energy_MJ.iloc[0] == pytest.approx(good.kinetic_energy_MJ.iloc[0])
     zero.assign(kinetic_energy_MJ=8.318).to_csv(csv, index=False)
     redo = run([AYAT], tmp_path)
-    assert set(redo.status) == {"ok"}
+    assert how(redo) == {"ok"}
     assert redo.kinetic_energy_MJ.iloc[0] == pytest.approx(good.kinetic_energy_MJ.iloc[0])
-    assert set(run([AYAT], tmp_path).status) == {"skipped (up to date)"}
+    assert how(run([AYAT], tmp_path)) == {"skipped (up to date)"}
 
 
 def test_is_up_to_date_checks_every_parameter(tmp_path, fake):
@@ -147,15 +154,15 @@ def test_an_edited_notebook_invalidates_its_results(tmp_path, fake, monkeypatch)
     nb = nbformat.read(nb_copy, as_version=4)
     nb.cells[3].source = nb.cells[3].source.replace("seeds=seeds", "seeds=seeds, dp_levels=5")
     nbformat.write(nb, nb_copy)
-    assert set(run([AYAT], out).status) == {"ok"}  # edited: re-run
+    assert how(run([AYAT], out)) == {"ok"}  # edited: re-run
     nb_copy.write_text(original)
-    assert set(run([AYAT], out).status) == {"ok"}  # restored: re-run again, not "up to date"
-    assert set(run([AYAT], out).status) == {"skipped (up to date)"}
+    assert how(run([AYAT], out)) == {"ok"}  # restored: re-run again, not "up to date"
+    assert how(run([AYAT], out)) == {"skipped (up to date)"}
     # outputs do not count: re-executing the notebook in place keeps results valid
     nb = nbformat.read(nb_copy, as_version=4)
     nb.cells[3].outputs = []
     nbformat.write(nb, nb_copy)
-    assert set(run([AYAT], out).status) == {"skipped (up to date)"}
+    assert how(run([AYAT], out)) == {"skipped (up to date)"}
 
 
 # ------------------------------------------------------------------ 3./4. subsets, configs
@@ -216,7 +223,7 @@ def test_concurrent_batches_are_refused_with_a_clear_message(tmp_path, fake):
     dead.wait()
     (tmp_path / batch.LOCK_NAME).write_text(json.dumps(
         dict(pid=dead.pid, host=__import__("socket").gethostname(), started="then")))
-    assert set(run([AYAT], tmp_path).status) == {"ok"}
+    assert how(run([AYAT], tmp_path)) == {"ok"}
 
 
 # ------------------------------------------------------------------ 5. interrupt
@@ -286,7 +293,7 @@ def test_an_existing_read_only_notebook_is_replaced(tmp_path, fake):
     run([AYAT], tmp_path)
     nb = tmp_path / "runs" / "Ayat-2__Ayat-1.ipynb"
     nb.chmod(0o444)
-    assert set(run([AYAT], tmp_path, passenger_load_kg=0.0).status) == {"ok"}
+    assert how(run([AYAT], tmp_path, passenger_load_kg=0.0)) == {"ok"}
 
 
 # ------------------------------------------------------------------ 7. exit status
@@ -474,7 +481,7 @@ def test_real_batch_killed_then_rerun(tmp_path):
     with ThreadPoolExecutor(1) as ex:
         after = batch.run_batch([AYAT], out_dir=tmp_path, executor=ex, whole_line=False,
                                 progress=False, seeds=1)
-    assert set(after.status) == {"ok"}  # re-run, not "skipped (up to date)"
+    assert how(after) == {"ok"}  # re-run, not "skipped (up to date)"
     assert after.attrs["status"].startswith("1 runs ok, 0 up to date")
     pd.testing.assert_series_equal(after.energy_MJ, before.energy_MJ)
 

@@ -12,6 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pandas as pd
 import pytest
 from nbformat.v4 import new_code_cell, new_notebook
@@ -210,8 +211,12 @@ def test_up_to_date_rows_say_when_they_were_computed(tmp_path, fake):  # noqa: F
     fake()
     first = run([AYAT], tmp_path)
     again = run([AYAT], tmp_path)
-    assert set(again.status) == {"skipped (up to date)"}
+    assert {r["status"] for r in again.attrs["records"]} == {"skipped (up to date)"}
+    assert set(again.status) == {"ok"}  # the row describes the result, not this batch
     assert first.computed.iloc[0] and (again.computed == first.computed.iloc[0]).all()
+    on_disk = pd.read_csv(tmp_path / "summary.csv")
+    assert set(on_disk.status) == {"ok"} and set(on_disk.computed) == {first.computed.iloc[0]}
+    assert again.attrs["status"].startswith("0 runs ok, 1 up to date")
 
 
 def test_summary_columns_carry_units(tmp_path, fake):  # noqa: F811
@@ -360,3 +365,83 @@ def test_make_notebooks_client_runs_an_explorer_cell(tmp_path):
     done = nbformat.read(path, as_version=4)
     assert "image/png" in done.cells[2].outputs[0].data
     assert done.metadata.aalrt.source_hash == notebooks.source_hash()
+
+
+# ------------------------------------------------------------------ 6. what a user trips over
+def test_numpy_numbers_read_as_plain_numbers_in_messages():
+    """Messages showed ``np.int64(1)`` for a NumPy number; they show the number."""
+    import numpy as np
+
+    from aalrt._validation import check_int, check_nonnegative, show
+
+    with pytest.raises(ValueError, match=r"n_motors must be an integer >= 1, got 0$"):
+        check_int("n_motors", np.int64(0), minimum=1)
+    with pytest.raises(ValueError, match=r"decel_limit must be > 0, got -1.5$"):
+        check_nonnegative("decel_limit", np.float64(-1.5), allow_zero=False)
+    with pytest.raises(ValueError, match=r"got \[1.0, -2.0\]$"):
+        check_nonnegative("x", np.array([1.0, -2.0]))
+    assert show(np.int64(1)) == "1" and show("a") == "'a'"
+
+
+def test_run_batch_takes_numpy_numbers_and_names_bad_ones(tmp_path):
+    job = batch._jobs([AYAT], dict(FAST, passenger_load_kg=np.int64(0), seeds=np.int64(2)))[0]
+    assert job["passenger_load_kg"] == 0.0 and job["seeds"] == 2
+    with pytest.raises(ValueError, match=r"passenger_load_kg must be a finite load >= 0 kg, "
+                                         r"got nan$"):
+        batch._jobs([AYAT], dict(FAST, passenger_load_kg=np.float64("nan")))
+
+
+@pytest.mark.parametrize("opt", ["--line", "--vehicle", "--out"])
+def test_an_empty_file_name_is_refused_not_read_as_the_default(opt, tmp_path, fake, capsys):  # noqa: F811
+    """``--line ""`` (a make variable left unset) ran the whole AALRT batch."""
+    f = fake()
+    with pytest.raises(SystemExit) as exc:
+        batch.main([opt, "", "--no-whole-line"])
+    assert exc.value.code == 2 and not f.calls
+    assert f"{opt} was given an empty name" in capsys.readouterr().err
+
+
+def test_a_run_from_a_station_to_itself_says_so():
+    line = batch.load_line("")
+    with pytest.raises(ValueError, match="both name 'Ayat-2': a run goes from one station to "
+                                         "a neighbouring one"):
+        line.segment("Ayat-2", "ayat 2")
+
+
+def test_the_whole_line_notebook_shows_its_progress(tmp_path, monkeypatch):
+    """No progress was shown while 07_whole_line ran (minutes): papermill's cell bar is on
+    for it (and only for it: the runs have their own bar)."""
+    import papermill
+
+    seen = []
+
+    def record(src, dst, progress_bar=None, **kw):
+        seen.append((Path(src).name, progress_bar))
+        Path(dst).write_text("{}")
+    monkeypatch.setattr(papermill, "execute_notebook", record)
+    base = dict(line_file="", vehicle_file="")
+    assert batch._execute_line_notebook(tmp_path, tmp_path / "s.csv", base, batch.KERNEL,
+                                        progress=True) == "ok"
+    assert seen == [("07_whole_line.ipynb", True)]
+
+
+def test_a_real_run_is_quiet(tmp_path, monkeypatch, capfd):
+    """A successful batch printed 45 "Kernel is running over TCP without encryption"
+    warnings and "KeyboardInterrupt caught in kernel": a real kernel, a two-cell notebook,
+    nothing of that on the terminal (file descriptors captured, the kernel's included)."""
+    nb = new_notebook(cells=[new_code_cell("output_csv = ''", metadata={"tags": ["parameters"]}),
+                             new_code_cell("open(output_csv, 'w').write('run,from_station,"
+                                           "to_station,method,energy_MJ\\nAyat-2 -> Ayat-1,"
+                                           "Ayat-2,Ayat-1,cbr,1.0\\n')")])
+    nb.metadata.kernelspec = {"name": batch.KERNEL, "display_name": "aalrt",
+                              "language": "python"}
+    path = tmp_path / "tiny.ipynb"
+    nbformat.write(nb, path)
+    monkeypatch.setattr(batch, "RUN_NOTEBOOK", path)
+    with ThreadPoolExecutor(1) as ex:
+        s = batch.run_batch([AYAT], out_dir=tmp_path / "out", executor=ex, whole_line=False,
+                            progress=False, **FAST)
+    assert list(s.status) == ["ok"], s.error.tolist()
+    out, err = capfd.readouterr()
+    for noise in ("without encryption", "KeyboardInterrupt", "Traceback"):
+        assert noise not in out + err, (out, err)

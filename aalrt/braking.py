@@ -21,7 +21,21 @@ The decision is a_k (equivalently ds_k). Its bounds:
   |a_k - a_{k-1}| <= J dt_k with dt_k = dv_k / a_k. The run starts from a_0 = the coasting
   deceleration at v0 (traction off, brakes not yet applied; ``a0`` changes it), so the jerk
   limit governs the brake application, not the traction cut-off;
-* total distance sum(ds_k) <= ``max_distance_m`` when given.
+* total distance sum(ds_k) <= ``max_distance_m`` when given;
+* brake capacity, for a vehicle whose friction brake is limited (``friction_force_N``, e.g.
+  a TTOBench train's "max pn braking force"; 0: no friction brake): the brakes supply
+  F_b = M_ef a_k - R, at most the electric brake's limit min(F_max, F_br) plus
+  ``friction_force_N`` at the step's mean speed, so a_k <= (min(F_max, F_br) + F_fric,max
+  + R) / M_ef. Where that is below a_max the train brakes at what its brakes give, so
+  it brakes *earlier* (a longer braking): that is what a train with weaker brakes does,
+  and every solver sees it as the step's upper bound. A braking that cannot fit
+  ``max_distance_m`` even at capacity, or a step where the brakes cannot even give the
+  smallest deceleration (a descent the train cannot stop on), is an
+  :class:`InfeasibleBrakingError` naming the step, its speeds and the forces. The
+  capacity bounds the total braking force, whatever the accounting (under
+  ``accounting="thesis"`` the ledger's split of it is the thesis's). With
+  ``friction_force_N=None`` (the AALRT vehicle, and any vehicle whose friction brake is
+  not limiting) there is no such bound.
 
 Energy of a step: two named accountings and four regeneration models
 --------------------------------------------------------------------
@@ -98,6 +112,12 @@ def _per_step(x, steps, ndim):
 
 class InfeasibleBrakingError(ValueError):
     """The braking problem has no feasible profile; the message names the step and bounds."""
+
+
+class BrakeCapacityWarning(UserWarning):
+    """A braking profile asks more of the brakes than the electric brake plus the friction
+    brake's ``friction_force_N`` give (e.g. the thesis's CBR at a_max on a train whose
+    electric brake is power-limited and whose friction brake is limited)."""
 
 
 # ------------------------------------------------- the braking zone of a profiled run
@@ -368,6 +388,17 @@ class BrakingProblem:
             lower = np.maximum(self.resistance / m, 0.0)
         self.a_lower = np.maximum(lower, self.min_decel)
         self.a_upper = np.full(self.n_steps, self.decel_limit)
+        #: Largest friction braking force [N] (``vehicle.friction_force_N``; ``None``: not
+        #: limiting) and, when it is set, the largest total braking force of each step, the
+        #: electric brake's limit plus it [N] (module docstring, "brake capacity").
+        self.friction_limit_N = (None if vehicle.friction_force_N is None
+                                 else float(vehicle.friction_force_N))
+        self.brake_capacity = None
+        if self.friction_limit_N is not None:
+            self.brake_capacity = (np.minimum(np.asarray(self.f_max, dtype=float), self.f_br)
+                                   + self.friction_limit_N)
+            self.a_upper = np.minimum(self.a_upper,
+                                      (self.brake_capacity + self.resistance) / m)
         r0 = (float(running_resistance(self.v0, vehicle)) + float(np.ravel(self.grade_force)[0])
               + float(self.step_tunnel_fraction[0] * tunnel_resistance(self.v0, vehicle, True)))
         self.a0 = max(r0, 0.0) / m if a0 is None else float(check_nonnegative("a0", a0))
@@ -383,6 +414,17 @@ class BrakingProblem:
         #: Per-step track (:func:`step_track`) when the steps have one each, else ``None``.
         self.track = None
         bad = np.flatnonzero(self.a_lower > self.a_upper)
+        if bad.size and self.brake_capacity is not None \
+                and self.a_upper[bad[0]] < self.decel_limit:
+            k = int(bad[0])
+            f_e = float(np.minimum(np.ravel(self.f_max)[k], self.f_br))
+            raise InfeasibleBrakingError(
+                f"step {k + 1} of {self.n_steps} ({self.v_start[k]:.3f} -> {self.v_end[k]:.3f} "
+                f"m/s): the brakes give at most {self.brake_capacity[k]:.0f} N (electric "
+                f"{f_e:.0f} N + friction_force_N {self.friction_limit_N:g} N) against "
+                f"R = {self.resistance[k]:.0f} N on {self.step_gradient_deg[k]:g} deg, i.e. "
+                f"a deceleration of at most {self.a_upper[k]:.4f} m/s^2, below the smallest "
+                f"one considered ({self.a_lower[k]:.4f} m/s^2): the train cannot stop here")
         if bad.size:
             k = int(bad[0])
             raise InfeasibleBrakingError(
@@ -684,6 +726,21 @@ class BrakingResult:
         self.max_jerk = float(np.abs(p["jerk"]).max())
         self.max_decel = float(p["decel"].max())
         self.violations = problem.check_profile(self.decel)
+        cap = problem.brake_capacity
+        if cap is not None:
+            over = np.flatnonzero(self.decel > problem.a_upper * (1 + 1e-9) + 1e-12)
+            over = over[problem.a_upper[over] < problem.decel_limit]
+            if over.size:
+                k = int(over[0])
+                import warnings
+
+                warnings.warn(BrakeCapacityWarning(
+                    f"{method}: {over.size} of {problem.n_steps} steps brake harder than the "
+                    f"brakes can (first: step {k + 1}, {problem.v_start[k]:.2f} -> "
+                    f"{problem.v_end[k]:.2f} m/s, {self.decel[k]:.3f} m/s^2 where electric + "
+                    f"friction_force_N give at most {problem.a_upper[k]:.3f} m/s^2, "
+                    f"{cap[k]:.0f} N): this profile is not feasible for the vehicle "
+                    f"(see violations)"), stacklevel=3)
 
     @property
     def feasible(self) -> bool:

@@ -4,9 +4,10 @@ The thesis only brakes from top speed. :func:`simulate_run` drives a whole run o
 segment from standstill to standstill:
 
 1. **Acceleration** at the tractive-effort limit (power and adhesion, eq. 2.42), capped by
-   an acceleration limit the thesis does not give: we assume ``accel_limit`` = 1.0 m/s^2,
-   the same as the normal braking limit (typical of light rail, which quotes 1.0-1.3 m/s^2).
-   Integrated in small speed steps with the forces at each step's mean speed.
+   the vehicle's acceleration limit ``vehicle.accel_limit`` (the thesis gives none: the
+   AALRT file assumes 1.0 m/s^2, the same as the normal braking limit, typical of light
+   rail, which quotes 1.0-1.3 m/s^2; a TTOBench train's "max acceleration"). Integrated in
+   small speed steps with the forces at each step's mean speed.
 2. **Cruise** at the peak speed: min(line speed, the segment's speed limit, the speed where
    the net acceleration on the climb falls to ``min_accel``), traction equal to the
    resistance. Downhill, where the resistance is negative, the electric brake holds the speed
@@ -18,6 +19,17 @@ segment from standstill to standstill:
    left, so the train stops at the platform. Where the run is too short to reach the peak
    speed and still brake at full rate, the peak is lowered (bisection) to the highest
    speed that fits.
+
+Brakes that cannot give the full rate: a vehicle whose friction brake is limited
+(``friction_force_N``; 0 for a TTOBench train without a pneumatic brake) brakes at most
+with the electric brake's limit plus that force (:class:`aalrt.BrakingProblem`, "brake
+capacity"). The braking then starts *earlier*: "full rate" above is the capacity where it
+is below ``decel_limit``, the peak is lowered to fit that longer braking, the thesis's CBR
+brakes at min(its rate, the capacity) in each step (``braking.options["capacity_steps"]``
+counts the steps held at the capacity), and on a profiled run the approach brakes for
+lower limits at the capacity too. A descent the brakes cannot hold the train on (at the
+speed it cruises) is a ValueError naming the speed, the gradient and the forces. With
+``friction_force_N=None`` (the AALRT vehicle) nothing of this applies.
 
 Energy from the supply: the tractive effort eta P / v (eq. 2.41) means the wheels receive
 the fraction eta = 0.7 of the electrical power, so the supply delivers the traction work
@@ -93,13 +105,23 @@ from .solvers import solve
 from .traction import balancing_speed, tractive_effort
 from .vehicle import Vehicle
 
-ACCEL_LIMIT = 1.0  # m/s^2, assumed (not in the thesis)
+ACCEL_LIMIT = 1.0  # m/s^2, the AALRT vehicle's assumed limit (not in the thesis); see
+# Vehicle.accel_limit, which every function here uses unless given accel_limit=
 GRID_M = 1.0  # target cell length of the position grid of a profiled run's approach [m]
 
 
+def _accel_limit(vehicle: Vehicle, accel_limit) -> float:
+    """``accel_limit``, or the vehicle's own when ``None``; checked > 0. [m/s^2]"""
+    from ._validation import check_nonnegative
+
+    value = vehicle.accel_limit if accel_limit is None else accel_limit
+    return float(check_nonnegative("accel_limit", value, allow_zero=False))
+
+
 def acceleration_phase(vehicle: Vehicle, gradient_deg: float, v_peak: float,
-                       accel_limit: float = ACCEL_LIMIT, dv: float = 0.05) -> pd.DataFrame:
-    """Steps of the acceleration from rest to ``v_peak`` at the traction limit.
+                       accel_limit: float | None = None, dv: float = 0.05) -> pd.DataFrame:
+    """Steps of the acceleration from rest to ``v_peak`` at the traction limit, capped by
+    ``accel_limit`` (``vehicle.accel_limit`` by default). [m/s^2]
 
     Returns
     -------
@@ -107,6 +129,7 @@ def acceleration_phase(vehicle: Vehicle, gradient_deg: float, v_peak: float,
         One row per speed step: v_start, v_end, ds [m], dt [s], accel [m/s^2],
         traction_force [N], running_force [N], grade_force [N].
     """
+    accel_limit = _accel_limit(vehicle, accel_limit)
     n = max(int(np.ceil(v_peak / dv)), 1)
     v = np.linspace(0.0, v_peak, n + 1)
     v_mean = 0.5 * (v[:-1] + v[1:])
@@ -301,7 +324,7 @@ class RunResult:
 
 
 def simulate_run(vehicle: Vehicle, segment: Segment, braking: str = "cbr",
-                 accel_limit: float = ACCEL_LIMIT, accounting: str = "force-balance",
+                 accel_limit: float | None = None, accounting: str = "force-balance",
                  n_steps: int = 100, min_accel: float = 0.05, **solve_options) -> RunResult:
     """Drive one run from standstill to standstill (module docstring).
 
@@ -312,8 +335,9 @@ def simulate_run(vehicle: Vehicle, segment: Segment, braking: str = "cbr",
         The run; its length is the distance to cover. [m]
     braking : str
         Braking method for :func:`aalrt.solve` (``"cbr"``, ``"dp"``, ``"iabc"``...).
-    accel_limit : float
-        Acceleration limit (assumed 1.0 m/s^2; the thesis gives none). [m/s^2]
+    accel_limit : float, optional
+        Acceleration limit; the vehicle's ``accel_limit`` by default (the AALRT's assumed
+        1.0 m/s^2, the thesis giving none; a TTOBench train's "max acceleration"). [m/s^2]
     accounting : {"force-balance", "thesis"}
     n_steps : int
         Speed steps of the braking problem.
@@ -333,6 +357,7 @@ def simulate_run(vehicle: Vehicle, segment: Segment, braking: str = "cbr",
     gradient from the speed the limit there allows); ``min_accel`` applies wherever the
     approach climbs.
     """
+    accel_limit = _accel_limit(vehicle, accel_limit)
     if segment.profile is not None:
         return _simulate_profiled(vehicle, segment, braking, accel_limit, accounting, n_steps,
                                   min_accel, **solve_options)
@@ -344,23 +369,120 @@ def simulate_run(vehicle: Vehicle, segment: Segment, braking: str = "cbr",
 
     def fits(v):  # room left to brake at full rate (2 % margin for the jerk-limited onset)
         _, left = plan(v)
-        return left - BRAKE_MARGIN * v**2 / (2 * vehicle.decel_limit)
+        return left - BRAKE_MARGIN * _shortest_braking_m(vehicle, segment.gradient_deg, v,
+                                                         n_steps, accounting)
 
     v_peak = peak_speed(vehicle, segment, min_accel)
+    _check_holding(vehicle, segment.gradient_deg, v_peak, segment.label)
     if fits(v_peak) < 0:
-        v_peak = brentq(fits, 0.5, v_peak, xtol=1e-4)
+        v_low = 0.5
+        if fits(v_low) < 0:
+            raise ValueError(
+                f"{segment.label}: the run of {length:g} m is too short for this vehicle to "
+                f"reach even {v_low:g} m/s and stop again (accelerating at up to "
+                f"{accel_limit:g} m/s^2, braking at up to {vehicle.decel_limit:g} m/s^2)")
+        v_peak = brentq(fits, v_low, v_peak, xtol=1e-4)
     acc, left = plan(v_peak)
     problem = BrakingProblem(vehicle, segment.gradient_deg, v0=v_peak, n_steps=n_steps,
                              accounting=accounting, max_distance_m=left)
-    result = solve(problem, braking, **solve_options)
-    if hasattr(result, "results"):
-        result = result.best
+    _check_holding(vehicle, segment.gradient_deg, v_peak, segment.label)
+    result = _solve_braking(problem, braking, solve_options)
     cruise = max(left - result.distance_m, 0.0)
     return RunResult(segment, vehicle, v_peak, acc, cruise, result, braking)
 
 
+def _shortest_braking_m(vehicle: Vehicle, gradient_deg: float, v0: float, n_steps: int,
+                        accounting: str) -> float:
+    """Shortest braking distance from ``v0``: v0^2 / (2 a_max), or, for a vehicle whose
+    friction brake is limited, the distance at the brakes' capacity in each speed step
+    (:class:`aalrt.BrakingProblem`, "brake capacity"). [m]"""
+    if vehicle.friction_force_N is None:
+        return v0**2 / (2 * vehicle.decel_limit)
+    p = BrakingProblem(vehicle, gradient_deg, v0=v0, n_steps=n_steps, accounting=accounting,
+                       jerk_limit=None)
+    return float(p.distance(p.a_upper).sum())
+
+
+def _solve_braking(problem: BrakingProblem, braking: str, solve_options: dict):
+    """:func:`aalrt.solve`, then :func:`_at_capacity` (CBR at the brakes' capacity)."""
+    import warnings
+
+    from .braking import BrakeCapacityWarning
+
+    with warnings.catch_warnings():
+        if problem.brake_capacity is not None and str(braking).startswith("cbr"):
+            warnings.simplefilter("ignore", BrakeCapacityWarning)  # capped just below
+        result = solve(problem, braking, **solve_options)
+    return _at_capacity(result, braking, solve_options)
+
+
+def _at_capacity(result, braking: str, solve_options: dict, max_iter: int = 8):
+    """The best result of ``solve``; the thesis's CBR (a constant rate) on a vehicle whose
+    brakes cannot give that rate in some steps brakes at their capacity there instead (it
+    brakes earlier), counted in ``options["capacity_steps"]``. On a profiled run the
+    longer braking lies on other track: the track is re-taken under it until the step
+    distances agree to 1 mm (at most ``max_iter`` times)."""
+    import warnings
+
+    from .braking import BrakeCapacityWarning
+
+    if hasattr(result, "results"):
+        result = result.best
+    problem = result.problem
+    if problem.brake_capacity is None or not result.method.startswith("cbr"):
+        return result
+
+    def capped(res):
+        p = res.problem
+        over = res.decel > p.a_upper
+        if not over.any():
+            return res
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BrakeCapacityWarning)
+            return BrakingResult(p, np.minimum(res.decel, p.a_upper), res.method,
+                                 dict(res.options, capacity_steps=int(over.sum())))
+
+    out = capped(result)
+    seg = getattr(problem, "segment", None)
+    if out is result or seg is None or seg.profile is None:
+        return out
+    for _ in range(max_iter):
+        p = problem.on_track(out.profile.ds.to_numpy())
+        p.zone_from_solution = False  # solved on this track as it is
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BrakeCapacityWarning)
+            raw = solve(p, braking, **solve_options)
+        new = capped(raw.best if hasattr(raw, "results") else raw)
+        done = np.allclose(new.profile.ds.to_numpy(), out.profile.ds.to_numpy(), rtol=0,
+                           atol=1e-3)
+        out = new
+        if done:
+            break
+    return out
+
+
+def _check_holding(vehicle: Vehicle, gradient_deg: float, v: float, where: str,
+                   resistance_N: float | None = None) -> None:
+    """A ValueError when the brakes cannot hold ``v`` on the descent (a vehicle whose
+    friction brake is limited: electric limit + ``friction_force_N`` below the force the
+    descent needs)."""
+    if vehicle.friction_force_N is None or v <= 0:
+        return
+    r = (float(running_resistance(v, vehicle) + grade_resistance(gradient_deg, vehicle))
+         if resistance_N is None else float(resistance_N))
+    need = -r
+    f_e = float(electric_brake_limit(v, gradient_deg, vehicle))
+    if need > (f_e + vehicle.friction_force_N) * (1 + 1e-9) + 1e-6:
+        raise ValueError(
+            f"{where}: holding {v:.2f} m/s ({v * 3.6:.1f} km/h) on {gradient_deg:+.3f} deg "
+            f"needs {need:.0f} N of braking, but the brakes give at most "
+            f"{f_e + vehicle.friction_force_N:.0f} N (electric {f_e:.0f} N + friction_force_N "
+            f"{vehicle.friction_force_N:g} N): the vehicle cannot run this descent at this "
+            f"speed")
+
+
 # ------------------------------------------------------------ runs with a track profile
-def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float = ACCEL_LIMIT,
+def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None = None,
                       cell_m: float = GRID_M, min_accel: float = 0.05) -> pd.DataFrame:
     """The fastest standstill-to-standstill run the limits allow, on a position grid.
 
@@ -369,7 +491,10 @@ def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float = A
     acceleration on a climb falls below ``min_accel`` the train holds its speed (as
     :func:`peak_speed` does in the constant case: a balancing speed is approached only
     asymptotically), and where traction cannot hold it the speed falls; backward: braking at
-    ``decel_limit``/1.02 ahead of every lower limit and into the stop. Per cell the
+    ``decel_limit``/1.02 ahead of every lower limit and into the stop (for a vehicle
+    whose friction brake is limited, ``friction_force_N``, at most the brakes' capacity
+    there: electric limit + friction_force_N + resistance, over M_ef, /1.02); the traction
+    is capped by ``accel_limit`` (``vehicle.accel_limit`` by default). Per cell the
     gradient, curve resistance (:func:`aalrt.resistance.curve_resistance`) and tunnel
     resistance (:func:`aalrt.resistance.tunnel_resistance`) of its midpoint apply.
 
@@ -385,6 +510,7 @@ def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float = A
     ValueError
         Where even full traction cannot keep the train moving (naming the position).
     """
+    accel_limit = _accel_limit(vehicle, accel_limit)
     L = segment.length_m
     n = max(int(np.ceil(L / cell_m)), 20)
     s = np.linspace(0.0, L, n + 1)
@@ -404,8 +530,26 @@ def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float = A
     a_b = vehicle.decel_limit / BRAKE_MARGIN
     vb = np.empty(n + 1)
     vb[n] = 0.0
-    for i in range(n - 1, -1, -1):
-        vb[i] = min(cap[i], np.sqrt(vb[i + 1] ** 2 + 2 * a_b * h))
+    if vehicle.friction_force_N is None:
+        for i in range(n - 1, -1, -1):
+            vb[i] = min(cap[i], np.sqrt(vb[i + 1] ** 2 + 2 * a_b * h))
+    else:  # the brakes' capacity at the cell's mean speed (predictor-corrector)
+        A0, B0, C0 = davis_coefficients(vehicle)
+
+        def a_cap(vm, i):
+            f = float(electric_brake_limit(vm, grad[i], vehicle)) + vehicle.friction_force_N
+            r = A0 + B0 * vm + C0 * (vehicle.tunnel_factor if tunnel[i] else 1.0) * vm * vm
+            return min(vehicle.decel_limit, (f + r + rg[i] + rc[i]) / m) / BRAKE_MARGIN
+
+        for i in range(n - 1, -1, -1):
+            a1 = a_cap(vb[i + 1], i)
+            if a1 <= 0:
+                raise ValueError(f"{segment.label}: at s = {s[i]:.0f} m ({grad[i]:+.3f} deg) "
+                                 f"the brakes (electric limit + friction_force_N "
+                                 f"{vehicle.friction_force_N:g} N) cannot slow the train")
+            v1 = np.sqrt(vb[i + 1] ** 2 + 2 * a1 * h)
+            a2 = min(a1, a_cap(0.5 * (vb[i + 1] + v1), i), a_cap(v1, i))
+            vb[i] = min(cap[i], np.sqrt(vb[i + 1] ** 2 + 2 * max(a2, 0.0) * h))
     # tractive effort tables, one per distinct gradient (exact at 0.005 m/s spacing)
     vgrid = np.linspace(0.0, float(cap.max()) + 1.0, int((cap.max() + 1.0) / 0.005) + 2)
     grads, gi = np.unique(grad, return_inverse=True)
@@ -460,6 +604,16 @@ def _cells(vehicle: Vehicle, env: pd.DataFrame, i0: int, extra_m: float) -> pd.D
     traction = np.maximum(need, 0.0)
     brake = np.maximum(-need, 0.0)
     f_e = np.minimum(brake, np.asarray(electric_brake_limit(vm, grad, vehicle), dtype=float))
+    if vehicle.friction_force_N is not None:  # holding or braking beyond what the brakes give
+        over = np.flatnonzero(brake - f_e > vehicle.friction_force_N * (1 + 1e-6) + 1.0)
+        if over.size:
+            k = int(over[0])
+            raise ValueError(
+                f"at s = {env.s.to_numpy()[idx[k]]:.0f} m ({grad[k]:+.3f} deg, "
+                f"{vm[k] * 3.6:.1f} km/h) the approach needs {brake[k]:.0f} N of braking, "
+                f"but the brakes give at most {f_e[k] + vehicle.friction_force_N:.0f} N "
+                f"(electric {f_e[k]:.0f} N + friction_force_N {vehicle.friction_force_N:g} "
+                f"N): the vehicle cannot run this descent at the speed limit")
     p = np.asarray(regen_power(f_e, brake, vm, np.maximum(-a, 0.0), vehicle), dtype=float)
     phase = np.where(a > 1e-9, "accelerate", np.where(a < -1e-9, "brake", "cruise"))
     return pd.DataFrame({"s": np.cumsum(ds) - ds, "v_start": vs, "v_end": ve, "ds": ds,
@@ -488,9 +642,8 @@ def _simulate_profiled(vehicle: Vehicle, segment: Segment, braking: str, accel_l
         raise ValueError(f"{segment.label}: the approach never leaves standstill")
     problem = BrakingProblem.from_segment(vehicle, segment, v0=v0, n_steps=n_steps,
                                           accounting=accounting, max_distance_m=L - s[i_c])
-    result = solve(problem, braking, **solve_options)  # the zone's fixed point (solve, Notes)
-    if hasattr(result, "results"):
-        result = result.best
+    # the zone's fixed point (solve, Notes); CBR at the brakes' capacity where it is lower
+    result = _solve_braking(problem, braking, solve_options)
     s0 = L - result.distance_m
     h = s[1] - s[0]
     i0 = int(np.clip(np.floor((s0 + 1e-6) / h), i_c, i_b))

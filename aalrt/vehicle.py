@@ -298,7 +298,8 @@ class Vehicle:
         regeneration while braking; assumed 40 kW. [W]
     accel_limit : float
         Acceleration limit; the thesis gives none, assumed 1.0 m/s^2 (as its normal
-        braking limit). [m/s^2]
+        braking limit). Read by :func:`aalrt.run.simulate_run` and
+        :func:`aalrt.optimal_run`. [m/s^2]
     traction_power_W, traction_force_N : float or None
         Wheel-power and force limits of traction; ``None`` means the thesis's eta P_max
         (eq. 2.41) and the adhesion limit (eq. 2.33). [W], [N]
@@ -307,8 +308,10 @@ class Vehicle:
         eq. 2.43 (equal to the tractive-effort limits). [W], [N]
     friction_force_N : float or None
         Largest friction (pneumatic) braking force; ``None``: not limiting; 0: the vehicle
-        has no friction brake (all braking is electric). Only :func:`aalrt.optimal_run`
-        (its edge costing, :func:`aalrt.driving.edge_energy`) reads it. [N]
+        has no friction brake (all braking is electric). :class:`aalrt.BrakingProblem`
+        (the brakes' capacity bounds each speed step), :func:`aalrt.run.simulate_run` and
+        :func:`aalrt.optimal_run` (its edge costing, :func:`aalrt.driving.edge_energy`)
+        honour it. [N]
     tunnel_factor : float
         Factor on the aerodynamic (C) Davis term inside tunnels (1: no tunnel effect). [-]
     davis_scale : float
@@ -540,10 +543,8 @@ class Vehicle:
                                               ``traction_force_N``       (nlp: power only)
         max reg braking power / force         ``regen_power_W`` /        brk, sim, dp, nlp
                                               ``regen_force_N``
-        max pn braking force                  ``friction_force_N``       dp only
-        max acceleration                      ``accel_limit``            dp, nlp (sim uses
-                                                                         its own
-                                                                         ``accel_limit=``)
+        max pn braking force                  ``friction_force_N``       brk, sim, dp
+        max acceleration                      ``accel_limit``            sim, dp, nlp
         max deceleration                      ``decel_limit``            all
         max speed                             ``line_speed``             all
         rolling resistance r0, r1, r2         ``davis`` (A, B, C)        all
@@ -557,9 +558,11 @@ class Vehicle:
 
         ``max pn braking force``: a value (0 included) limits the friction brake, 0 meaning
         the train has *none* (every newton of braking must be electric); an omitted field
-        leaves it unlimited (``None``). Only ``dp`` enforces it; ``sim``, ``brk`` and
-        ``nlp`` put any braking force beyond the electric brake's limit on an unlimited
-        friction brake. When ``max acceleration`` / ``max deceleration`` are omitted they
+        leaves it unlimited (``None``). ``brk`` and ``sim`` bound each step's braking by
+        the electric brake's limit plus it (the train brakes earlier where that is below
+        ``decel_limit``), ``dp`` checks it on every edge; ``nlp`` puts any braking force
+        beyond the electric brake's limit on an unlimited friction brake.
+        When ``max acceleration`` / ``max deceleration`` are omitted they
         are the force limits: max traction force / M_ef and (max reg + pn braking force) /
         M_ef. The efficiencies are both 1 when the file gives none; there is no auxiliary
         load (``aux_power_W`` = 0); ``tunnel_factor`` = 1 + c_t / r2 at

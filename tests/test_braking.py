@@ -1,5 +1,7 @@
 """The discrete braking model: bounds, the two accountings and the energy ledger."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -110,3 +112,62 @@ def test_from_segment_uses_length_and_gradient():
     seg = aalrt.Line.aalrt().segment("Leghar", "Meskel square-1")
     p = aalrt.BrakingProblem.from_segment(VEH, seg)
     assert p.max_distance_m == 850 and p.gradient_deg == -2.767
+
+
+# ------------------------------------------------- brake capacity (friction_force_N)
+# A train without a friction brake whose electric brake is power-limited to 200 kW: at
+# 70 km/h it gives 200e3 / 19.44 = 10.3 kN, far below M a_max = 59 kN.
+WEAK = aalrt.Vehicle.aalrt(regen_model="constant", regen_power_W=200e3, friction_force_N=0.0)
+
+
+def test_no_friction_brake_caps_each_step_at_the_electric_brake():
+    from aalrt.traction import max_regen_force
+
+    p = aalrt.BrakingProblem(WEAK, 0.0, v0=70 / 3.6, n_steps=40)
+    f_e = np.minimum(max_regen_force(p.v_mean, 0.0, WEAK), WEAK.effective_mass_kg * 1.0)
+    cap = np.minimum(1.0, (f_e + p.resistance) / WEAK.effective_mass_kg)  # independent
+    assert_allclose(p.a_upper, cap, rtol=1e-12)
+    assert p.a_upper[0] < 0.25 and p.a_upper[-1] == 1.0  # weak at speed, full rate slow
+    r = aalrt.solve(p, "dp")
+    prof = r.profile
+    assert r.feasible
+    # every newton of braking is electric: no friction force anywhere
+    assert prof.friction_force.abs().max() < 1e-6 * WEAK.effective_mass_kg
+    shortest = float(p.distance(p.a_upper).sum())
+    assert shortest > 2 * (70 / 3.6) ** 2 / 2  # more than twice the full-rate 189 m
+    # 300 m: enough at the full rate with friction, not with the electric brake alone
+    free = dataclasses.replace(WEAK, friction_force_N=None)
+    assert aalrt.solve(aalrt.BrakingProblem(free, 0.0, v0=70 / 3.6, n_steps=40,
+                                            max_distance_m=300), "dp").feasible
+    with pytest.raises(aalrt.InfeasibleBrakingError, match=r"max_distance_m=300 m is shorter "
+                                                           r"than the shortest braking"):
+        aalrt.solve(aalrt.BrakingProblem(WEAK, 0.0, v0=70 / 3.6, n_steps=40,
+                                         max_distance_m=300), "dp")
+
+
+def test_unlimited_or_large_friction_brake_changes_nothing():
+    free = aalrt.BrakingProblem(dataclasses.replace(WEAK, friction_force_N=None), 0.0)
+    big = aalrt.BrakingProblem(dataclasses.replace(WEAK, friction_force_N=1e6), 0.0)
+    assert free.brake_capacity is None and np.all(free.a_upper == free.decel_limit)
+    assert np.all(big.a_upper == big.decel_limit)
+    aalrt_p = aalrt.BrakingProblem(aalrt.Vehicle.aalrt(), 0.0)
+    assert aalrt_p.brake_capacity is None  # the AALRT vehicle has no such cap
+
+
+def test_a_descent_the_brakes_cannot_stop_on_is_named():
+    weak = dataclasses.replace(WEAK, regen_force_N=5e3)
+    with pytest.raises(aalrt.InfeasibleBrakingError,
+                       match=r"step 1 of 20 \(19\.444 -> 18\.472 m/s\): the brakes give at "
+                             r"most \d+ N \(electric \d+ N \+ friction_force_N 0 N\).*"
+                             r"cannot stop here"):
+        aalrt.BrakingProblem(weak, -2.767, v0=70 / 3.6, n_steps=20)
+
+
+def test_cbr_beyond_the_brakes_warns():
+    from aalrt.braking import BrakeCapacityWarning
+
+    p = aalrt.BrakingProblem(WEAK, 0.0, v0=70 / 3.6, n_steps=20)
+    with pytest.warns(BrakeCapacityWarning, match=r"cbr: \d+ of 20 steps brake harder than "
+                                                  r"the brakes can \(first: step 1, 19.44"):
+        r = aalrt.solve(p, "cbr")
+    assert not r.feasible and any("> limit" in v for v in r.violations)

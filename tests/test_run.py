@@ -101,3 +101,64 @@ def test_sensitivity_tornado_and_monte_carlo():
     assert len(mc) == 4 and mc.saving_pct.gt(0).all() and set(mc.regen_model) == {"physical"}
     with pytest.raises(ValueError, match="unknown parameter"):
         sensitivity.evaluate({"mass": 1.0})
+
+
+# ------------------------------------------------- vehicle limits the simulator honours
+NO_FRICTION = aalrt.Vehicle.aalrt(regen_model="constant", regen_power_W=200e3,
+                                  friction_force_N=0.0)
+
+
+def test_simulate_run_accelerates_at_the_vehicles_own_limit():
+    seg = LINE.segment("Ayat-2", "Ayat-1")
+    slow = simulate_run(dataclasses.replace(VEH, accel_limit=0.5), seg, "cbr")
+    assert slow.accel.accel.max() == pytest.approx(0.5, rel=1e-9)
+    base = simulate_run(VEH, seg, "cbr")
+    assert base.accel.accel.max() == pytest.approx(VEH.accel_limit, rel=1e-9)
+    assert slow.time_s > base.time_s
+    assert simulate_run(VEH, seg, "cbr", accel_limit=0.5).time_s == slow.time_s  # explicit
+
+
+@pytest.mark.parametrize("braking", ["cbr", "cbr-ramp", "dp"])
+def test_a_train_without_friction_brake_brakes_earlier_with_the_electric_brake(braking):
+    """friction_force_N = 0: no newton of friction braking anywhere; CBR brakes at the
+    electric brake's capacity where its rate is more, the run still ends at the stop."""
+    seg = LINE.segment("Ayat-2", "Ayat-1")
+    r = simulate_run(NO_FRICTION, seg, braking, n_steps=40)
+    b = r.braking
+    assert b.feasible, b.violations
+    assert b.profile.friction_force.abs().max() < 1e-6 * NO_FRICTION.effective_mass_kg
+    assert np.all(b.decel <= b.problem.a_upper * (1 + 1e-12))
+    assert r.distance_m == pytest.approx(seg.length_m, abs=1e-6)
+    assert r.ledger().friction_brake_work_J == pytest.approx(0.0, abs=1.0)
+    if braking != "dp":  # the DP brakes gently anyway: it regenerates most that way
+        free = simulate_run(dataclasses.replace(NO_FRICTION, friction_force_N=None), seg,
+                            braking, n_steps=40)
+        assert b.distance_m > free.braking.distance_m * 1.2  # much earlier
+    if braking == "cbr":
+        assert b.options["capacity_steps"] > 0
+
+
+def test_a_descent_the_brakes_cannot_hold_is_refused_naming_speed_and_forces():
+    seg = LINE.segment("Leghar", "Meskel square-1")  # -2.767 deg
+    weak = dataclasses.replace(NO_FRICTION, regen_force_N=5e3)
+    with pytest.raises(ValueError, match=r"holding .* m/s \(.* km/h\) on -2\.767 deg needs "
+                                         r"\d+ N of braking, but the brakes give at most "
+                                         r"\d+ N \(electric"):
+        simulate_run(weak, seg, "cbr", n_steps=20)
+
+
+def test_a_run_too_short_for_the_vehicle_is_named_not_a_scipy_error():
+    seg = dataclasses.replace(LINE.segment("Ayat-2", "Ayat-1"), length_m=50.0)
+    with pytest.raises(ValueError, match=r"the run of 50 m is too short for this vehicle to "
+                                         r"reach even 0.5 m/s"):
+        simulate_run(dataclasses.replace(VEH, accel_limit=0.002), seg, "cbr")
+
+
+def test_a_profiled_run_without_friction_brake_uses_none():
+    line = aalrt.Line.from_file(aalrt.vehicle.data_dir() / "lines" / "example_ttobench.json")
+    for seg in line.runs()[:2]:
+        r = simulate_run(NO_FRICTION, seg, "cbr-ramp", n_steps=40)
+        assert r.accel.friction_force.max() < 1.0 + 1e-6 * NO_FRICTION.effective_mass_kg
+        assert r.braking.profile.friction_force.abs().max() < 1e-6 * NO_FRICTION.effective_mass_kg
+        assert np.all(r.braking.decel <= r.braking.problem.a_upper * (1 + 1e-12))
+        assert r.distance_m == pytest.approx(seg.length_m, abs=1e-6)

@@ -317,7 +317,10 @@ def _check_params(p: dict, where: str) -> dict:
                         f"'cbr,dp,iabc', got {methods!r}")
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
-    if bad or not names:
+    if not names:
+        raise ValueError(f"{where}: methods names no method; give a comma-separated list of "
+                         f"{list(METHODS)}, e.g. 'cbr,dp,iabc'")
+    if bad:
         raise ValueError(f"{where}: methods must be a comma-separated list of "
                          f"{list(METHODS)}, got {methods!r}")
     p["methods"] = ",".join(names)

@@ -445,3 +445,9 @@ def test_a_real_run_is_quiet(tmp_path, monkeypatch, capfd):
     out, err = capfd.readouterr()
     for noise in ("without encryption", "KeyboardInterrupt", "Traceback"):
         assert noise not in out + err, (out, err)
+
+
+def test_empty_methods_say_so_not_got_empty_quotes():
+    with pytest.raises(ValueError, match=r"methods names no method; give a comma-separated "
+                                         r"list of \['cbr'"):
+        batch._jobs([AYAT], dict(FAST, methods=" , "))

@@ -335,3 +335,29 @@ def test_journey_arrival_before_an_earlier_earliest_time(tmp_path):
     with pytest.raises(ValueError, match=r"entry 2: upper time constraint 150 s is not after the "
                                          r"lower one of entry 1 \(150 s\)"):
         read_journey(_json(tmp_path, raw, "tto_km_ms_Journey_01"))
+
+
+# ------------------------------------------------------------------ the re-run hostile pass
+@pytest.mark.parametrize("field,value,unit", [("rolling resistance r0", 1e12, "kN"),
+                                              ("rolling resistance r1", 1e12, "kN/(km/h)"),
+                                              ("rolling resistance r2", 1e12, "kN/(km/h)^2"),
+                                              ("num coaches", 1e12, "-"),
+                                              ("num seats", 1e12, "-")])
+def test_train_resistance_and_size_out_of_range(tmp_path, field, value, unit):  # were accepted
+    raw = copy.deepcopy(TRAIN)
+    raw[field] = {"unit": unit, "value": value}
+    path = tmp_path / "tto_train.json"
+    path.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match=rf"tto_train.json: field '{re.escape(field)}': .* is "
+                                         rf"not a plausible value; aalrt accepts"):
+        read_train(path)
+
+
+def test_track_speed_limit_of_7000_kmh(tmp_path):  # was accepted
+    raw = copy.deepcopy(TRACK)
+    raw["speed limits"]["values"][0][1] = 7000
+    path = tmp_path / "tto_km_ms.json"
+    path.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match=r"tto_km_ms.json: .*speed limit 7000 is not a "
+                                         r"plausible speed limit; aalrt accepts up to 600 km/h"):
+        aalrt.Line.from_file(path)

@@ -65,6 +65,8 @@ from .._validation import MAX_GRADIENT_DEG, decode_text
 from ..resistance import ROECKL_MIN_RADIUS_M
 
 MIN_RADIUS_M = ROECKL_MIN_RADIUS_M["standard"]
+MAX_SPEED_LIMIT = 600 / 3.6
+"""Highest speed limit a track may give (the vehicle files' line-speed range). [m/s]"""
 """Smallest curve radius a track may have: where the curve resistance aalrt uses (Roeckl's
 eq. 2.18, standard gauge) becomes infinite (:data:`aalrt.resistance.ROECKL_MIN_RADIUS_M`). [m]"""
 
@@ -313,7 +315,12 @@ def read_track(path: str | Path, names=None, strict: bool = True) -> Track:
     length = float(s[-1])
 
     def limit(where, x):
-        return _number(path, where + ", speed limit", x, positive=True) * fv
+        v = _number(path, where + ", speed limit", x, positive=True) * fv
+        if v > MAX_SPEED_LIMIT:
+            raise ValueError(f"{path}: {where}, speed limit {x!r} is not a plausible speed "
+                             f"limit; aalrt accepts up to {MAX_SPEED_LIMIT / KMH:g} km/h (the "
+                             f"wheel-on-rail record is 574.8 km/h)")
+        return v
 
     sl = raw["speed limits"]
     _check_keys(path, "speed limits", sl, ("units", "values"), (), strict)
@@ -479,6 +486,12 @@ TRAIN_RANGES = {  # field: (lowest, highest [SI], the range in words) beyond the
     "max reg braking force": (0.0, 1e7, "up to 10 MN"),
     "max pn braking force": (0.0, 1e7, "up to 10 MN"),
     "length": (0.0, 3000.0, "up to 3 km"),
+    "rolling resistance r0": (0.0, 1e6, "up to 1 MN (100 N/t on a 10,000 t train)"),
+    "rolling resistance r1": (0.0, 1e5, "up to 100 kN/(m/s)"),
+    "rolling resistance r2": (0.0, 1e4, "up to 10 kN/(m/s)^2 (a high-speed train's is "
+                                        "about 10 N/(m/s)^2 per 100 m of its length)"),
+    "num coaches": (1.0, 200.0, "1 to 200"),
+    "num seats": (0.0, 1e5, "up to 100,000"),
 }
 """Plausible range of each train field in SI units (:func:`read_train` refuses the rest)."""
 _TUNNEL_COEF = {"N/(m/s)^2": 1.0, "kg/m": 1.0, "kN/(km/h)^2": 1e3 * 3.6**2}

@@ -846,9 +846,9 @@ def main(argv=None) -> pd.DataFrame:
     for i, c in enumerate(cases, 1):
         row = run_case(c, args.limit)
         rows.append(row)
+        note = row["class"] in ("raw", "silent", "warning", "valid-refused")
         print(f"[{i:3d}/{len(cases)}] {row['class']:14s} {c.group}: {c.name}"
-              f"{'  -- ' + row['message'][:110] if row['class'] in ('raw', 'silent', 'warning', 'valid-refused') else ''}",
-              flush=True)
+              f"{'  -- ' + row['message'][:110] if note else ''}", flush=True)
     df = pd.DataFrame(rows)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     df.to_csv(args.out, index=False)

@@ -31,7 +31,10 @@ The decision is a_k (equivalently ds_k). Its bounds:
   and every solver sees it as the step's upper bound. A braking that cannot fit
   ``max_distance_m`` even at capacity, or a step where the brakes cannot even give the
   smallest deceleration (a descent the train cannot stop on), is an
-  :class:`InfeasibleBrakingError` naming the step, its speeds and the forces. The
+  :class:`InfeasibleBrakingError` naming the step, its speeds and the forces; a profile
+  that asks more of the brakes (the thesis's CBR at a_max, given to :func:`aalrt.solve`
+  directly) lists each such step in ``BrakingResult.violations`` (``feasible`` False).
+  The
   capacity bounds the total braking force, whatever the accounting (under
   ``accounting="thesis"`` the ledger's split of it is the thesis's). With
   ``friction_force_N=None`` (the AALRT vehicle, and any vehicle whose friction brake is
@@ -114,10 +117,6 @@ class InfeasibleBrakingError(ValueError):
     """The braking problem has no feasible profile; the message names the step and bounds."""
 
 
-class BrakeCapacityWarning(UserWarning):
-    """A braking profile asks more of the brakes than the electric brake plus the friction
-    brake's ``friction_force_N`` give (e.g. the thesis's CBR at a_max on a train whose
-    electric brake is power-limited and whose friction brake is limited)."""
 
 
 # ------------------------------------------------- the braking zone of a profiled run
@@ -654,6 +653,12 @@ class BrakingProblem:
         out = []
         tol = rtol * self.decel_limit
         for k in np.flatnonzero(a > self.a_upper + tol):
+            if self.brake_capacity is not None and self.a_upper[k] < self.decel_limit:
+                out.append(f"step {k + 1} ({self.v_start[k]:.2f} -> {self.v_end[k]:.2f} m/s): "
+                           f"decel {a[k]:.4f} > {self.a_upper[k]:.4f} m/s^2, what the brakes "
+                           f"give (electric limit + friction_force_N "
+                           f"{self.friction_limit_N:g} N = {self.brake_capacity[k]:.0f} N)")
+                continue
             out.append(f"step {k + 1}: decel {a[k]:.4f} > limit {self.a_upper[k]:.4f} m/s^2")
         for k in np.flatnonzero(a < self.a_lower - tol):
             out.append(f"step {k + 1}: decel {a[k]:.4f} < coasting bound {self.a_lower[k]:.4f}")
@@ -726,21 +731,6 @@ class BrakingResult:
         self.max_jerk = float(np.abs(p["jerk"]).max())
         self.max_decel = float(p["decel"].max())
         self.violations = problem.check_profile(self.decel)
-        cap = problem.brake_capacity
-        if cap is not None:
-            over = np.flatnonzero(self.decel > problem.a_upper * (1 + 1e-9) + 1e-12)
-            over = over[problem.a_upper[over] < problem.decel_limit]
-            if over.size:
-                k = int(over[0])
-                import warnings
-
-                warnings.warn(BrakeCapacityWarning(
-                    f"{method}: {over.size} of {problem.n_steps} steps brake harder than the "
-                    f"brakes can (first: step {k + 1}, {problem.v_start[k]:.2f} -> "
-                    f"{problem.v_end[k]:.2f} m/s, {self.decel[k]:.3f} m/s^2 where electric + "
-                    f"friction_force_N give at most {problem.a_upper[k]:.3f} m/s^2, "
-                    f"{cap[k]:.0f} N): this profile is not feasible for the vehicle "
-                    f"(see violations)"), stacklevel=3)
 
     @property
     def feasible(self) -> bool:

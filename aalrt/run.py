@@ -405,15 +405,7 @@ def _shortest_braking_m(vehicle: Vehicle, gradient_deg: float, v0: float, n_step
 
 def _solve_braking(problem: BrakingProblem, braking: str, solve_options: dict):
     """:func:`aalrt.solve`, then :func:`_at_capacity` (CBR at the brakes' capacity)."""
-    import warnings
-
-    from .braking import BrakeCapacityWarning
-
-    with warnings.catch_warnings():
-        if problem.brake_capacity is not None and str(braking).startswith("cbr"):
-            warnings.simplefilter("ignore", BrakeCapacityWarning)  # capped just below
-        result = solve(problem, braking, **solve_options)
-    return _at_capacity(result, braking, solve_options)
+    return _at_capacity(solve(problem, braking, **solve_options), braking, solve_options)
 
 
 def _at_capacity(result, braking: str, solve_options: dict, max_iter: int = 8):
@@ -422,10 +414,6 @@ def _at_capacity(result, braking: str, solve_options: dict, max_iter: int = 8):
     brakes earlier), counted in ``options["capacity_steps"]``. On a profiled run the
     longer braking lies on other track: the track is re-taken under it until the step
     distances agree to 1 mm (at most ``max_iter`` times)."""
-    import warnings
-
-    from .braking import BrakeCapacityWarning
-
     if hasattr(result, "results"):
         result = result.best
     problem = result.problem
@@ -437,10 +425,8 @@ def _at_capacity(result, braking: str, solve_options: dict, max_iter: int = 8):
         over = res.decel > p.a_upper
         if not over.any():
             return res
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BrakeCapacityWarning)
-            return BrakingResult(p, np.minimum(res.decel, p.a_upper), res.method,
-                                 dict(res.options, capacity_steps=int(over.sum())))
+        return BrakingResult(p, np.minimum(res.decel, p.a_upper), res.method,
+                             dict(res.options, capacity_steps=int(over.sum())))
 
     out = capped(result)
     seg = getattr(problem, "segment", None)
@@ -449,9 +435,7 @@ def _at_capacity(result, braking: str, solve_options: dict, max_iter: int = 8):
     for _ in range(max_iter):
         p = problem.on_track(out.profile.ds.to_numpy())
         p.zone_from_solution = False  # solved on this track as it is
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BrakeCapacityWarning)
-            raw = solve(p, braking, **solve_options)
+        raw = solve(p, braking, **solve_options)
         new = capped(raw.best if hasattr(raw, "results") else raw)
         done = np.allclose(new.profile.ds.to_numpy(), out.profile.ds.to_numpy(), rtol=0,
                            atol=1e-3)

@@ -752,8 +752,12 @@ def _solver_cases():
     case(S, "BrakingProblem: no friction brake on a -2.8 deg descent, 5 kN electric",
          lambda: aalrt.BrakingProblem(dataclasses.replace(weak, regen_force_N=5e3), -2.767),
          ("step", "friction_force_N"), source="friction cap")
-    case(S, "CBR beyond a train's brakes", lambda: aalrt.solve(
-        aalrt.BrakingProblem(weak, 0.0, n_steps=20), "cbr"), ("brakes",), source="friction cap")
+    def cbr_beyond():  # what a user sees of it: feasible is False, violations say why
+        r = aalrt.solve(aalrt.BrakingProblem(weak, 0.0, n_steps=20), "cbr")
+        if not r.feasible:
+            warnings.warn("; ".join(r.violations[:2]), stacklevel=2)
+    case(S, "CBR beyond a train's brakes (result.violations)", cbr_beyond, ("brakes",),
+         source="friction cap")
     from aalrt.run import simulate_run
     case(S, "simulate_run: a run too short for the vehicle", lambda: simulate_run(
         dataclasses.replace(veh, accel_limit=0.002), dataclasses.replace(seg, length_m=50.0)),

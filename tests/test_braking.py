@@ -163,11 +163,11 @@ def test_a_descent_the_brakes_cannot_stop_on_is_named():
         aalrt.BrakingProblem(weak, -2.767, v0=70 / 3.6, n_steps=20)
 
 
-def test_cbr_beyond_the_brakes_warns():
-    from aalrt.braking import BrakeCapacityWarning
-
+def test_cbr_beyond_the_brakes_lists_each_step_it_breaks():
     p = aalrt.BrakingProblem(WEAK, 0.0, v0=70 / 3.6, n_steps=20)
-    with pytest.warns(BrakeCapacityWarning, match=r"cbr: \d+ of 20 steps brake harder than "
-                                                  r"the brakes can \(first: step 1, 19.44"):
-        r = aalrt.solve(p, "cbr")
-    assert not r.feasible and any("> limit" in v for v in r.violations)
+    r = aalrt.solve(p, "cbr")  # the thesis's CBR: a_max in every step, as asked
+    assert not r.feasible
+    over = int(np.sum(p.a_upper < 1.0))
+    assert 0 < over < 20 and len(r.violations) == over
+    assert r.violations[0].startswith("step 1 (19.44 -> 18.47 m/s): decel 1.0000 > ")
+    assert "what the brakes give (electric limit + friction_force_N 0 N = " in r.violations[0]

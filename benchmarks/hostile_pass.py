@@ -556,7 +556,7 @@ def _setting_cases():
     veh = aalrt.Vehicle.aalrt()
     for t in (600.0, 1e6, 79.6, 10.0, -1.0, float("nan"), "600"):
         case("optimal driving", f"optimal_run(running_time_s={t!r})",
-             lambda t=t: aalrt.optimal_run(veh, seg, running_time_s=t, ds=5.0),
+             lambda t=t: aalrt.optimal_run(veh, seg, running_time_s=t),
              ("running_time_s", "running time"), "refuse", "issue 19 part 5", limit=180)
 
 

@@ -21,7 +21,24 @@ The decision is a_k (equivalently ds_k). Its bounds:
   |a_k - a_{k-1}| <= J dt_k with dt_k = dv_k / a_k. The run starts from a_0 = the coasting
   deceleration at v0 (traction off, brakes not yet applied; ``a0`` changes it), so the jerk
   limit governs the brake application, not the traction cut-off;
-* total distance sum(ds_k) <= ``max_distance_m`` when given.
+* total distance sum(ds_k) <= ``max_distance_m`` when given;
+* brake capacity, for a vehicle whose friction brake is limited (``friction_force_N``, e.g.
+  a TTOBench train's "max pn braking force"; 0: no friction brake): the brakes supply
+  F_b = M_ef a_k - R, at most the electric brake's limit min(F_max, F_br) plus
+  ``friction_force_N`` at the step's mean speed, so a_k <= (min(F_max, F_br) + F_fric,max
+  + R) / M_ef. Where that is below a_max the train brakes at what its brakes give, so
+  it brakes *earlier* (a longer braking): that is what a train with weaker brakes does,
+  and every solver sees it as the step's upper bound. A braking that cannot fit
+  ``max_distance_m`` even at capacity, or a step where the brakes cannot even give the
+  smallest deceleration (a descent the train cannot stop on), is an
+  :class:`InfeasibleBrakingError` naming the step, its speeds and the forces; a profile
+  that asks more of the brakes (the thesis's CBR at a_max, given to :func:`aalrt.solve`
+  directly) lists each such step in ``BrakingResult.violations`` (``feasible`` False).
+  The
+  capacity bounds the total braking force, whatever the accounting (under
+  ``accounting="thesis"`` the ledger's split of it is the thesis's). With
+  ``friction_force_N=None`` (the AALRT vehicle, and any vehicle whose friction brake is
+  not limiting) there is no such bound.
 
 Energy of a step: two named accountings and four regeneration models
 --------------------------------------------------------------------
@@ -98,6 +115,8 @@ def _per_step(x, steps, ndim):
 
 class InfeasibleBrakingError(ValueError):
     """The braking problem has no feasible profile; the message names the step and bounds."""
+
+
 
 
 # ------------------------------------------------- the braking zone of a profiled run
@@ -368,6 +387,17 @@ class BrakingProblem:
             lower = np.maximum(self.resistance / m, 0.0)
         self.a_lower = np.maximum(lower, self.min_decel)
         self.a_upper = np.full(self.n_steps, self.decel_limit)
+        #: Largest friction braking force [N] (``vehicle.friction_force_N``; ``None``: not
+        #: limiting) and, when it is set, the largest total braking force of each step, the
+        #: electric brake's limit plus it [N] (module docstring, "brake capacity").
+        self.friction_limit_N = (None if vehicle.friction_force_N is None
+                                 else float(vehicle.friction_force_N))
+        self.brake_capacity = None
+        if self.friction_limit_N is not None:
+            self.brake_capacity = (np.minimum(np.asarray(self.f_max, dtype=float), self.f_br)
+                                   + self.friction_limit_N)
+            self.a_upper = np.minimum(self.a_upper,
+                                      (self.brake_capacity + self.resistance) / m)
         r0 = (float(running_resistance(self.v0, vehicle)) + float(np.ravel(self.grade_force)[0])
               + float(self.step_tunnel_fraction[0] * tunnel_resistance(self.v0, vehicle, True)))
         self.a0 = max(r0, 0.0) / m if a0 is None else float(check_nonnegative("a0", a0))
@@ -383,6 +413,17 @@ class BrakingProblem:
         #: Per-step track (:func:`step_track`) when the steps have one each, else ``None``.
         self.track = None
         bad = np.flatnonzero(self.a_lower > self.a_upper)
+        if bad.size and self.brake_capacity is not None \
+                and self.a_upper[bad[0]] < self.decel_limit:
+            k = int(bad[0])
+            f_e = float(np.minimum(np.ravel(self.f_max)[k], self.f_br))
+            raise InfeasibleBrakingError(
+                f"step {k + 1} of {self.n_steps} ({self.v_start[k]:.3f} -> {self.v_end[k]:.3f} "
+                f"m/s): the brakes give at most {self.brake_capacity[k]:.0f} N (electric "
+                f"{f_e:.0f} N + friction_force_N {self.friction_limit_N:g} N) against "
+                f"R = {self.resistance[k]:.0f} N on {self.step_gradient_deg[k]:g} deg, i.e. "
+                f"a deceleration of at most {self.a_upper[k]:.4f} m/s^2, below the smallest "
+                f"one considered ({self.a_lower[k]:.4f} m/s^2): the train cannot stop here")
         if bad.size:
             k = int(bad[0])
             raise InfeasibleBrakingError(
@@ -612,6 +653,12 @@ class BrakingProblem:
         out = []
         tol = rtol * self.decel_limit
         for k in np.flatnonzero(a > self.a_upper + tol):
+            if self.brake_capacity is not None and self.a_upper[k] < self.decel_limit:
+                out.append(f"step {k + 1} ({self.v_start[k]:.2f} -> {self.v_end[k]:.2f} m/s): "
+                           f"decel {a[k]:.4f} > {self.a_upper[k]:.4f} m/s^2, what the brakes "
+                           f"give (electric limit + friction_force_N "
+                           f"{self.friction_limit_N:g} N = {self.brake_capacity[k]:.0f} N)")
+                continue
             out.append(f"step {k + 1}: decel {a[k]:.4f} > limit {self.a_upper[k]:.4f} m/s^2")
         for k in np.flatnonzero(a < self.a_lower - tol):
             out.append(f"step {k + 1}: decel {a[k]:.4f} < coasting bound {self.a_lower[k]:.4f}")

@@ -136,12 +136,13 @@ def _solve_zone(problem, run, options, max_iter, tol_deg, by_energy=False):
     import warnings
 
     seg = problem.segment
-    p, used, gaps, de = problem, None, [], []
+    p, used, gaps, de, owns = problem, None, [], [], []
     for it in range(1, max_iter + 1):
         result = run(p, **options)
         ds = result.profile["ds"].to_numpy()
         own = BrakingResult(problem.on_track(ds), result.decel, result.method, result.options,
                             history=result.history)  # the profile where it brakes
+        owns.append(own)
         gaps.append(_track_gap(p, own.problem.track))
         de.append(abs(own.energy_J - result.energy_J) / max(own.energy_J, 1.0))
         if gaps[-1] <= tol_deg or (by_energy and de[-1] <= ZONE_RTOL):
@@ -151,8 +152,25 @@ def _solve_zone(problem, run, options, max_iter, tol_deg, by_energy=False):
         if it < max_iter:
             p, used = (problem.on_track(nxt) if stalled else own.problem), nxt
     converged = gaps[-1] <= tol_deg or (by_energy and de[-1] <= ZONE_RTOL)
+    note = ""
+    if not converged and not own.feasible:
+        # the last profile breaks a bound on the track where it brakes (typically a decel
+        # below the coasting bound there: it would need traction, i.e. negative friction
+        # work): return the best iterate that is drivable where it brakes, if any
+        ok = [o for o in owns if o.feasible]
+        if ok:
+            pick = max(ok, key=lambda o: o.energy_J)
+            note = (f"; the last profile is not drivable where it brakes "
+                    f"({own.violations[0]}), so the best drivable iterate (solve "
+                    f"{owns.index(pick) + 1} of {len(owns)}) is returned")
+            own = pick
+        else:
+            note = (f"; no iterate is drivable where it brakes ({own.violations[0]}): "
+                    f"the result is marked infeasible (result.feasible is False)")
+    own.options = dict(own.options)
     own.options["zone"] = {"iterations": len(gaps), "converged": converged,
-                           "track_gap_deg": gaps, "energy_gap_rel": de}
+                           "track_gap_deg": gaps, "energy_gap_rel": de,
+                           "returned_solve": next(i for i, o in enumerate(owns) if o is own) + 1}
     if not converged:
         warnings.warn(
             f"{seg.label}: the braking zone did not settle within zone_max_iter={max_iter} "
@@ -161,7 +179,7 @@ def _solve_zone(problem, run, options, max_iter, tol_deg, by_energy=False):
             f"differs by {100 * de[-1]:.3g} % from the energy where it brakes; the "
             f"{own.energy_J / 1e6:.4f} MJ returned are those of its profile costed on the "
             f"track where it brakes ({own.distance_m:.1f} m), but that profile may not be the "
-            f"optimum there", ZoneConvergenceWarning, stacklevel=3)
+            f"optimum there{note}", ZoneConvergenceWarning, stacklevel=3)
     return own
 
 

@@ -152,6 +152,37 @@ def test_no_convergence_warns_and_still_costs_where_it_brakes(problem):
         aalrt.solve(problem, "dp", zone_tol_deg=-1)
 
 
+def test_an_unsettled_zone_returns_a_drivable_iterate_or_says_none_is(problem):
+    """Where the fixed point stops unsettled and its last profile breaks a bound on the track
+    where it brakes (here a deceleration below the coasting bound: it would need traction,
+    negative friction work), solve returns the best iterate that is drivable there, or flags
+    the result infeasible and says so -- never a negative-friction energy as a result."""
+    from aalrt.braking import BrakingResult
+    from aalrt.solvers import _solve_zone
+
+    calls = []
+
+    def undrivable(p):  # the DP's optimum with its first three steps (on the 30 permil
+        a = solve_dp(p).decel.copy()  # climb) braking at 0.05 m/s^2, below what the climb
+        a[:3] = 0.05                  # alone decelerates the train by
+        return BrakingResult(p, a, "dp")
+
+    def run(p, **kw):  # solve 1: the DP's optimum; later solves: undrivable
+        calls.append(1)
+        return solve_dp(p) if len(calls) == 1 else undrivable(p)
+
+    with pytest.warns(ZoneConvergenceWarning, match=r"the best drivable iterate \(solve 1 of "
+                      r"3\) is returned"):
+        r = _solve_zone(problem, run, {}, 3, 1e-12)
+    assert r.feasible and r.options["zone"]["returned_solve"] == 1
+    assert float(r.profile.friction_work_J.min()) >= -1e-6
+
+    with pytest.warns(ZoneConvergenceWarning, match="no iterate is drivable where it brakes "
+                      r"\(step 1: decel 0.0500 < coasting bound"):
+        r = _solve_zone(problem, lambda p, **kw: undrivable(p), {}, 2, 1e-12)
+    assert not r.feasible and r.violations
+
+
 def test_a_given_zone_is_kept(seg):
     """zone_m given: the user's zone, solved once (what the old set-up did)."""
     p = aalrt.BrakingProblem.from_segment(VEH, seg, zone_m=150.0)

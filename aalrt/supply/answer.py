@@ -1,0 +1,450 @@
+"""The operator's answer: the substation energy of a day of service, lever by lever.
+
+Issue 20, parts 4 and 6. Two steps:
+
+1. **Driving inside the day** (:func:`trip_driving`). Each run's energy-optimal driving
+   (:func:`aalrt.driving.optimal_front`) traces its front of net energy E_i against running
+   time T_i. A trip (every run of one direction) given a total running time sum_i T_i = B
+   uses least energy when every run sits at the same slope dE_i/dT_i of its front (equal
+   marginal energy per second; the Lagrange condition of min sum_i E_i s.t. sum_i T_i = B):
+   :func:`allocate_slack` finds it on the fronts' lower convex hulls, exactly for the
+   piecewise-linear hulls (greedy on the hull segments, steepest saving per second first).
+   The alternative it is measured against is the uniform supplement, every run at
+   (1 + x) times its CBR time. Either set of running times is then driven by
+   :func:`aalrt.driving.optimal_runs` (the time search meets each target), so the traces the
+   load flow sees are real optimal runs, not hull interpolations.
+
+2. **The table** (:func:`answer_table`): the net supply energy of an 18-h day (the steady
+   period's hourly figure times the span: the first and last trips, the line filling and
+   emptying, are left out, an effect notebook 10 measures) at each headway, under each lever,
+   as min / median / max over the offset between the two directions (the regular
+   timetable's free phase), with the effective receptivity beside it. Levers:
+
+   * ``CBR``, ``optimal braking``, ``optimal driving +x %`` (uniform and allocated): sets of
+     run traces, each on the regular timetable over the offsets
+     (:func:`aalrt.supply.service.offset_band_sweep`);
+   * ``+ optimised timetable``: :func:`aalrt.supply.schedule_opt.search_timetable` (offset,
+     dwell shifts, the base or a slower trace per run, judged by the load flow) on top of the
+     best driving row; one timetable, so its min = median = max (it chooses the offset);
+   * ``+ stores``: a wayside store at every substation on top of the best driving row; stores
+     carry charge between periods, so each offset runs ``n_periods`` steady periods and takes
+     the last (:func:`store_period_row`, the drift between the last two periods reported);
+   * ``+ one reversible substation``: an inverter at the one substation where it saves most
+     (every substation tried), on top of the best driving row.
+
+   Each ``+`` row adds its lever alone to the best driving row (not to each other), so that
+   the rows say which lever pays most at which headway.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pandas as pd
+
+from ..driving import optimal_front, optimal_runs
+from ..line import Line
+from ..run import simulate_run
+from ..vehicle import Vehicle
+from .loadflow import load_flow
+from .network import Network
+from .service import (BAND, KWH, _map, _sums, no_regen, offset_band_sweep, period_row,
+                      steady_window)
+from .timetable import DIRECTIONS, LineProfiles, RunTrace, Timetable, TrainPowers, train_powers
+
+#: Time penalties of the fronts [J/s]: 0 (least energy) to past the flat-out driving of the
+#: AALRT runs (about 5 MW/s gives the minimum running time to 0.1 s there).
+FRONT_PENALTIES = np.r_[0.0, np.geomspace(2e4, 2e7, 19)]
+
+
+# ------------------------------------------------------------------ slack over a trip
+def lower_hull(time_s, energy) -> tuple[np.ndarray, np.ndarray]:
+    """Lower convex hull of points (T, E), from the fastest point to the least-energy one.
+
+    Points slower than the least-energy point are dropped (more time that costs more energy
+    is never chosen). Returns the hull's vertices sorted by time.
+    """
+    t = np.asarray(time_s, float)
+    e = np.asarray(energy, float)
+    if t.size == 0 or t.shape != e.shape or not (np.all(np.isfinite(t))
+                                                  and np.all(np.isfinite(e))):
+        raise ValueError("a front needs finite time_s and energy of equal length, at least one")
+    order = np.lexsort((e, t))
+    t, e = t[order], e[order]
+    stop = int(np.argmin(e))          # the least-energy point (the earliest of equals)
+    t, e = t[:stop + 1], e[:stop + 1]
+    hull = []
+    for p in zip(t, e, strict=True):
+        if hull and abs(p[0] - hull[-1][0]) < 1e-12:
+            continue                  # same time, higher energy (sorted): not on the hull
+        while len(hull) >= 2:
+            (t1, e1), (t2, e2) = hull[-2], hull[-1]
+            if (e2 - e1) * (p[0] - t1) >= (p[1] - e1) * (t2 - t1):   # hull[-1] not below chord
+                hull.pop()
+            else:
+                break
+        hull.append(p)
+    h = np.array(hull)
+    return h[:, 0], h[:, 1]
+
+
+def allocate_slack(fronts: dict, budget_s: float) -> pd.DataFrame:
+    """Running times of the runs of a trip that meet ``budget_s`` with least energy.
+
+    Parameters
+    ----------
+    fronts : dict
+        ``{run label: (time_s, energy)}`` per run, each any set of points of its front
+        (energy in any unit, the same for all runs; reduced to :func:`lower_hull`).
+    budget_s : float
+        The trip's total running time, at least the sum of the fronts' fastest points and at
+        most the sum of their least-energy points' times (past that the extra time is unused:
+        ValueError names both ends). [s]
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index run label; ``time_s`` the allocated running time, ``energy`` its value on the
+        hull, ``slope`` the
+        marginal energy per second of the last hull segment used (energy unit per s, <= 0).
+        ``energy`` is an estimate: between two points of a DP front the run driven at the
+        allocated time differs from the chord by the grid's duality gap (either way).
+
+    Notes
+    -----
+    Greedy on the hull segments, steepest saving per second first: exact for convex
+    piecewise-linear fronts (the continuous knapsack); every run then sits on a segment of
+    slope >= the common slope lambda of the last segment taken (equal marginal energy per
+    second, up to the hull's vertices).
+    """
+    if not fronts:
+        raise ValueError("fronts is empty: give at least one run's front")
+    hulls = {k: lower_hull(*v) for k, v in fronts.items()}
+    t_min = sum(float(t[0]) for t, _ in hulls.values())
+    t_max = sum(float(t[-1]) for t, _ in hulls.values())
+    B = float(budget_s)
+    if not (np.isfinite(B) and t_min - 1e-9 <= B <= t_max + 1e-9):
+        raise ValueError(f"budget_s={B!r} s must lie between the fastest trip on the fronts, "
+                         f"{t_min:.2f} s, and the least-energy trip's {t_max:.2f} s")
+    segs = []   # (slope, label, t0, t1, e0, e1)
+    for k, (t, e) in hulls.items():
+        for i in range(len(t) - 1):
+            segs.append(((e[i + 1] - e[i]) / (t[i + 1] - t[i]), k, t[i], t[i + 1], e[i],
+                         e[i + 1]))
+    segs.sort(key=lambda s: s[0])
+    alloc = {k: [float(t[0]), float(e[0]), 0.0] for k, (t, e) in hulls.items()}
+    left = B - t_min
+    for slope, k, t0, t1, e0, e1 in segs:
+        if left <= 1e-12:
+            break
+        take = min(t1 - t0, left)
+        a = alloc[k]
+        a[0] += take
+        a[1] += slope * take
+        a[2] = slope
+        left -= take
+    return pd.DataFrame(alloc, index=["time_s", "energy", "slope"]).T.rename_axis("run")
+
+
+# ------------------------------------------------------------------ optimal driving in the day
+def _segments(line):
+    segs = [s for s in line.runs() if not s.is_open_end]
+    return {d: [s for s in segs if s.direction == d] for d in DIRECTIONS}
+
+
+def _front_job(args):
+    vehicle, seg, penalties, receptivity, grid = args
+    cbr = simulate_run(vehicle, seg, "cbr").time_s
+    f = optimal_front(vehicle, seg, receptivity, penalties=penalties, **grid)
+    return f.assign(run=seg.label, direction=seg.direction, cbr_time_s=cbr)
+
+
+def _drive_job(args):
+    vehicle, seg, times, receptivity, grid = args
+    return optimal_runs(vehicle, seg, times, receptivity, at_least_minimum=True, **grid)
+
+
+def trip_driving(vehicle: Vehicle | None = None, line: Line | None = None,
+                 supplements=(0.03, 0.05), receptivity: float = 1.0, executor=None,
+                 penalties=None, **grid) -> tuple[dict, pd.DataFrame]:
+    """Optimal driving of every run at a trip supplement, uniform and allocated.
+
+    Parameters
+    ----------
+    supplements : sequence of float
+        Trip running time = (1 + x) x the CBR trip's (running times only, dwells apart). [-]
+    receptivity : float
+        Share of the surplus regeneration the line takes, assumed by the driving. [-]
+    executor : concurrent.futures.Executor, optional
+        Maps the runs (fronts, then the drives).
+    penalties : sequence of float, optional
+        Time penalties of the fronts (default :data:`FRONT_PENALTIES`). [J/s]
+    **grid
+        ``ds``, ``dv``, ``max_span`` of :func:`aalrt.driving.optimal_run`.
+
+    Returns
+    -------
+    profiles : dict
+        ``{"optimal +3 % uniform": LineProfiles, "optimal +3 % allocated": ..., ...}``.
+    table : pandas.DataFrame
+        One row per (direction, supplement, allocation): the trip's target and driven running
+        time [s], its net energy driven [MJ] and estimated on the hulls [MJ] (allocated), the
+        runs' largest time miss [s].
+    """
+    vehicle = vehicle or Vehicle.aalrt()
+    line = line or Line.aalrt()
+    pens = FRONT_PENALTIES if penalties is None else np.asarray(penalties, float)
+    xs = [float(x) for x in supplements]
+    for x in xs:
+        if not (0.0 <= x <= 1.0):
+            raise ValueError(f"supplements must lie in [0, 1] (a share of the CBR trip time), "
+                             f"got {x!r}")
+    segs = _segments(line)
+    flat = [s for d in DIRECTIONS for s in segs[d]]
+    fr = pd.concat(_map(executor, _front_job,
+                        [(vehicle, s, pens, receptivity, grid) for s in flat]),
+                   ignore_index=True)
+    times, predicted = {}, {}
+    for d in DIRECTIONS:
+        fd = fr[fr.direction == d]
+        cbr = fd.groupby("run", sort=False).cbr_time_s.first()
+        fronts = {k: (g.time_s.to_numpy(), g.net_MJ.to_numpy())
+                  for k, g in fd.groupby("run", sort=False)}
+        for x in xs:
+            budget = (1.0 + x) * float(cbr.sum())
+            lo = sum(lower_hull(*v)[0][0] for v in fronts.values())
+            al = allocate_slack(fronts, max(budget, lo))
+            times[(d, x, "uniform")] = ((1.0 + x) * cbr).to_dict()
+            times[(d, x, "allocated")] = al.time_s.to_dict()
+            predicted[(d, x)] = float(al.energy.sum())
+    keys = [(x, a) for x in xs for a in ("uniform", "allocated")]
+    jobs = [(vehicle, s, [times[(s.direction, x, a)][s.label] for x, a in keys], receptivity,
+             grid) for s in flat]
+    driven = dict(zip([s.label + "|" + s.direction for s in flat],
+                      _map(executor, _drive_job, jobs), strict=True))
+    stations = [segs["forward"][0].from_station] + [s.to_station for s in segs["forward"]]
+    chainage = np.r_[0.0, np.cumsum([s.length_m for s in segs["forward"]])]
+    profiles, rows = {}, []
+    for j, (x, a) in enumerate(keys):
+        label = f"optimal +{100 * x:g} % {a}"
+        runs, results = {}, {}
+        for d in DIRECTIONS:
+            res = [driven[s.label + "|" + d][j] for s in segs[d]]
+            results[d] = res
+            runs[d] = [RunTrace.from_profile(s.label, r.profile) for s, r in zip(segs[d], res,
+                                                                                  strict=True)]
+            target = sum(times[(d, x, a)].values())
+            miss = max(abs(r.time_s - times[(d, x, a)][s.label])
+                       for s, r in zip(segs[d], res, strict=True))
+            rows.append(dict(direction=d, supplement=x, allocation=a, target_time_s=target,
+                             time_s=sum(r.time_s for r in res),
+                             net_MJ=sum(r.net_energy_J for r in res) / 1e6,
+                             hull_MJ=predicted[(d, x)] if a == "allocated" else np.nan,
+                             max_run_miss_s=miss))
+        profiles[label] = LineProfiles(stations, chainage, runs, float(vehicle.aux_power_W),
+                                       label, results)
+    return profiles, pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------ stores over periods
+def store_period_row(profiles: LineProfiles, network: Network, headway_s: float,
+                     offset_s: float, dwell_s=30.0, n_periods: int = 16, dt: float = 1.0,
+                     reference: Network | None = None, **options) -> dict:
+    """Steady period of a regular timetable on a network with stores (their charge carries).
+
+    Runs ``n_periods`` periods of the steady state (:func:`steady_window`) from stores at
+    their initial charge and averages the last half of them; ``store_drift_kWh`` is the
+    mean change per period of the energy the stores hold over those, and
+    ``period_change_kWh`` the change of the net supply between the last two periods (both
+    ~0 once periodic; the drift bounds what the stores lend to or borrow from the average). The effective receptivity's reference
+    is the same trains with no regeneration reaching the line on ``reference`` (default
+    ``network`` without its stores).
+
+    Returns
+    -------
+    dict
+        As a row of :func:`offset_band_sweep` (per period [kWh] and ``*_kWh_per_h``).
+    """
+    if int(n_periods) < 2:
+        raise ValueError(f"n_periods must be >= 2 (one to settle, one to keep), got {n_periods!r}")
+    n_periods = int(n_periods)
+    H, dt = float(headway_s), float(dt)
+    first = {"forward": 0.0, "reverse": float(offset_s)}
+    dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
+          for d in DIRECTIONS}
+    t0, span = steady_window(profiles, H, first, dw, dt)
+    span += (n_periods - 1) * H
+    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s=first, dwells=dw)
+    tp = train_powers(tt, dt=dt, t0=t0, t_end=t0 + n_periods * H)
+    n = int(round(H / dt))
+    lf = load_flow(tp, network, **options)
+    ref_net = reference or dataclasses.replace(network, stores=(), inverters=())
+    lf0 = load_flow(no_regen(_last(tp, n)), ref_net, **options)
+    per = _sums(lf, n_periods, n)
+    base = _sums(lf0, 1, n)
+    keep = slice(n_periods - max(1, n_periods // 2), n_periods)   # the last half, averaged
+    m = keep.stop - keep.start
+    supply = per["substation_J"] - per["regen_returned_J"]
+    net_supply = float(supply[keep].mean())
+    held = lf.store_energy_J.sum(axis=1)
+    offered = float(per["regen_offered_J"][keep].mean())
+    b = float(base["substation_J"][0] - base["regen_returned_J"][0])
+    row = dict(offset_s=float(offset_s), headway_s=H, span="period", n_periods=n_periods,
+               periods_kept=m, net_supply_kWh=net_supply / KWH, net_no_regen_kWh=b / KWH,
+               substation_kWh=float(per["substation_J"][keep].mean()) / KWH,
+               substation_saved_kWh=(b - net_supply) / KWH, regen_offered_kWh=offered / KWH,
+               receptivity_effective=(b - net_supply) / offered if offered > 0 else np.nan,
+               receptivity_injected=float(per["regen_injected_J"][keep].mean()) / offered
+               if offered > 0 else np.nan,
+               store_drift_kWh=float(held[-1] - held[n * keep.start]) / m / KWH,
+               period_change_kWh=float(supply[-1] - supply[-2]) / KWH,
+               unconverged_steps=float(per["unconverged_steps"][keep].sum()))
+    for key in ("net_supply", "substation_saved", "regen_offered", "substation"):
+        row[f"{key}_kWh_per_h"] = row[f"{key}_kWh"] * 3600.0 / H
+    return row
+
+
+def _last(tp: TrainPowers, n: int) -> TrainPowers:
+    """The last ``n`` steps of ``tp``."""
+    return TrainPowers(tp.t0 + (tp.n_steps - n) * tp.dt, tp.dt, tp.power_W[-n:],
+                       tp.traction_W[-n:], tp.regen_W[-n:], tp.aux_W[-n:],
+                       tp.position_m[-n:], tp.active[-n:], tp.slot_of_train)
+
+
+def _store_job(offset_s, profiles, network, headway_s, dwell_s, n_periods, options):
+    return store_period_row(profiles, network, headway_s, offset_s, dwell_s, n_periods,
+                            **options)
+
+
+# ------------------------------------------------------------------ the table
+def _cells(df: pd.DataFrame, span_h: float) -> dict:
+    out = {}
+    day = df["net_supply_kWh_per_h"] * span_h
+    for b in BAND:
+        out[("net_supply_kWh_day", b)] = float(getattr(day, b)())
+        out[("receptivity_effective", b)] = float(getattr(df["receptivity_effective"], b)())
+    return out
+
+
+def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.0),
+                 best: str | None = None, n_offsets: int = 12, dwell_s=30.0,
+                 span_h: float = 18.0, store_kWh: float = 10.0, n_periods: int = 16,
+                 timetable: dict | None = None, executor=None,
+                 progress=None) -> tuple[pd.DataFrame, dict]:
+    """Net supply energy of a service day per lever and headway, min / median / max over offsets.
+
+    Parameters
+    ----------
+    levers : dict
+        ``{label: LineProfiles}``: the driving rows, the first the reference of the shares.
+    network : Network
+        Without stores or inverters (the ``+`` rows add them).
+    headways_s : sequence of float
+        Each a multiple of ``n_offsets`` s (the offsets are H / n_offsets apart). [s]
+    best : str, optional
+        The driving row the ``+`` rows build on (default the last of ``levers``).
+    n_offsets : int
+        Offsets per headway, k H / n_offsets. [-]
+    span_h : float
+        Service span the hourly figure is scaled to. [h]
+    store_kWh : float
+        Store energy at each substation of the ``+ stores`` row (0: no such row). [kWh]
+    n_periods : int
+        Periods the store row runs before it keeps the last. [-]
+    timetable : dict, optional
+        Options of :func:`aalrt.supply.schedule_opt.search_timetable` for the
+        ``+ optimised timetable`` row (None: no such row); ``variants`` there may name
+        labels of ``levers`` (slower traces a run may take).
+    executor : concurrent.futures.Executor, optional
+    progress : callable, optional
+        Called with a short text after each cell (e.g. ``print``).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        Index (lever, headway [min]); columns (quantity, min/median/max) for
+        ``net_supply_kWh_day`` and ``receptivity_effective``, and ``share_of_reference``
+        (the median day over the reference lever's median, same headway).
+    details : dict
+        The sweeps behind every cell (``{(lever, headway_s): DataFrame}``), the timetable
+        searches and the reversible-substation trial.
+    """
+    from .schedule_opt import search_timetable
+
+    if network.stores or network.inverters:
+        raise ValueError("answer_table's network must have no stores or inverters: the "
+                         "'+ stores' and '+ reversible' rows add them")
+    if not levers:
+        raise ValueError("levers must name at least one set of run traces")
+    best = best or list(levers)[-1]
+    if best not in levers:
+        raise ValueError(f"best={best!r} is not a lever; levers are {list(levers)}")
+    n = int(n_offsets)
+    if n < 1:
+        raise ValueError(f"n_offsets must be >= 1, got {n_offsets!r}")
+    hs = [float(h) for h in headways_s]
+    note = progress or (lambda s: None)
+    rows, details = {}, {}
+    for h in hs:
+        step = h / n
+        if abs(step - round(step)) > 1e-9:
+            raise ValueError(f"headway {h:g} s is not a whole multiple of n_offsets={n} s")
+        sweeps = {}
+        for label, prof in levers.items():
+            sweeps[label] = offset_band_sweep(prof, network, h, dwell_s, offset_step_s=step)
+            rows[(label, h / 60)] = _cells(sweeps[label], span_h)
+            details[(label, h)] = sweeps[label]
+            note(f"{label}, {h / 60:g} min")
+        base = levers[best]
+        if timetable is not None:
+            opts = dict(timetable)
+            var = [base] + [levers[v] if isinstance(v, str) else v
+                            for v in opts.pop("variants", [])]
+            res = search_timetable(var, network, h, regular_sweep=sweeps[best],
+                                   dwell_s=dwell_s, **opts)
+            pr = period_row(res.profiles, network, h, dwells=res.dwells_s,
+                            first_departure_s={"forward": 0.0, "reverse": res.offset_s})
+            if abs(pr["net_supply_kWh"] - res.energy_kWh) > 1e-6 * abs(res.energy_kWh) + 1e-9:
+                raise RuntimeError(f"timetable search at {h:g} s: its energy "
+                                   f"{res.energy_kWh:.6f} kWh does not re-evaluate "
+                                   f"({pr['net_supply_kWh']:.6f} kWh)")
+            row = {("net_supply_kWh_day", b): pr["net_supply_kWh_per_h"] * span_h for b in BAND}
+            row.update({("receptivity_effective", b): pr["receptivity_effective"]
+                        for b in BAND})
+            rows[(f"{best} + optimised timetable", h / 60)] = row
+            details[("timetable", h)] = res
+            note(f"+ optimised timetable, {h / 60:g} min")
+        if store_kWh > 0:
+            fn = functools.partial(_store_job, profiles=base,
+                                   network=network.with_storage(store_kWh * KWH),
+                                   headway_s=h, dwell_s=dwell_s, n_periods=n_periods,
+                                   options={})
+            st = pd.DataFrame(_map(executor, fn, [k * step for k in range(n)]))
+            rows[(f"{best} + {store_kWh:g} kWh stores", h / 60)] = _cells(st, span_h)
+            details[("stores", h)] = st
+            note(f"+ stores, {h / 60:g} min")
+        trial = {}
+        for sub in network.substations:
+            sw = offset_band_sweep(base, network.reversible(at=[sub.name]), h, dwell_s,
+                                   offset_step_s=step)
+            trial[sub.name] = sw
+        pick = min(trial, key=lambda k: float(trial[k].net_supply_kWh.median()))
+        rows[(f"{best} + reversible at {pick}", h / 60)] = _cells(trial[pick], span_h)
+        details[("reversible", h)] = pd.DataFrame(
+            {k: {"median_net_supply_kWh_day": float(v.net_supply_kWh_per_h.median()) * span_h}
+             for k, v in trial.items()}).T
+        note(f"+ reversible, {h / 60:g} min")
+    table = pd.DataFrame(rows).T
+    table.index.names = ["lever", "headway [min]"]
+    table.columns = pd.MultiIndex.from_tuples(table.columns)
+    ref = table.xs(list(levers)[0], level="lever")[("net_supply_kWh_day", "median")]
+    table[("share_of_reference", "median")] = (
+        table[("net_supply_kWh_day", "median")]
+        / ref.reindex(table.index.get_level_values("headway [min]")).to_numpy())
+    return table, details
+
+
+__all__ = ["FRONT_PENALTIES", "allocate_slack", "answer_table", "lower_hull",
+           "store_period_row", "trip_driving"]

@@ -1,0 +1,204 @@
+"""The day's answer (issue 20 parts 4 and 6): slack allocated over a trip's runs by equal
+marginal energy per second, optimal driving traces in the day, the store lever's periodic
+steady state, and the lever table's shape and bands. Synthetic lines (seconds in total)."""
+
+import itertools
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aalrt import Line, Vehicle
+from aalrt import supply as S
+from aalrt.supply import service as V
+from aalrt.supply.answer import (allocate_slack, answer_table, lower_hull, store_period_row,
+                                 trip_driving)
+
+P = 300e3  # W
+
+
+# ---------------------------------------------------------------- hull and allocation
+def test_lower_hull_drops_points_above_the_chord_and_slower_costlier_ones():
+    t, e = lower_hull([10, 11, 12, 14, 20, 25], [10, 9, 5, 4, 3, 3.5])
+    # (11, 9) lies above the chord (10,10)-(12,5); (25, 3.5) is slower and costs more
+    assert list(t) == [10, 12, 14, 20] and list(e) == [10, 5, 4, 3]
+    slopes = np.diff(e) / np.diff(t)
+    assert np.all(np.diff(slopes) > 0)          # convex: the saving per second shrinks
+
+
+def test_lower_hull_refuses_an_empty_or_ragged_front():
+    with pytest.raises(ValueError, match="finite time_s and energy"):
+        lower_hull([], [])
+    with pytest.raises(ValueError, match="finite time_s and energy"):
+        lower_hull([1, 2], [1, np.nan])
+
+
+def _brute(fronts, budget, step=0.01):
+    """Least total energy over every split of the budget on a 0.01 s grid (hull
+    interpolation), for two or three runs."""
+    hulls = {k: lower_hull(*v) for k, v in fronts.items()}
+    keys = list(hulls)
+    grids = [np.arange(hulls[k][0][0], hulls[k][0][-1] + 1e-9, step) for k in keys[:-1]]
+    best = np.inf
+    for combo in itertools.product(*grids):
+        last = budget - sum(combo)
+        t_l, e_l = hulls[keys[-1]]
+        if not (t_l[0] - 1e-9 <= last <= t_l[-1] + 1e-9):
+            continue
+        e = sum(np.interp(c, *hulls[k]) for c, k in zip(combo, keys, strict=False))
+        best = min(best, e + np.interp(last, t_l, e_l))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_allocation_is_the_least_energy_split_of_the_budget(seed):
+    """Against a brute-force search over splits: the greedy hull allocation is the optimum of
+    the piecewise-linear fronts (to the brute force's 0.01 s grid)."""
+    rng = np.random.default_rng(seed)
+    fronts = {}
+    for k in "ab":
+        t = np.sort(rng.uniform(10, 20, 6))
+        e = 50 * np.exp(-(t - 10) / rng.uniform(2, 6)) + rng.uniform(0, 0.5, 6)
+        fronts[k] = (t, e)
+    lo = sum(lower_hull(*v)[0][0] for v in fronts.values())
+    hi = sum(lower_hull(*v)[0][-1] for v in fronts.values())
+    budget = lo + 0.4 * (hi - lo)
+    al = allocate_slack(fronts, budget)
+    assert al.time_s.sum() == pytest.approx(budget, abs=1e-9)
+    assert al.energy.sum() <= _brute(fronts, budget) + 1e-6
+    assert al.energy.sum() >= _brute(fronts, budget) - 0.05   # the brute force's grid error
+
+
+def test_allocation_gives_the_slack_to_the_steeper_front_first():
+    fronts = {"steep": ([10, 12], [10, 4]), "flat": ([10, 12], [10, 9])}
+    al = allocate_slack(fronts, 22.0)
+    assert al.loc["steep", "time_s"] == pytest.approx(12.0)
+    assert al.loc["flat", "time_s"] == pytest.approx(10.0)
+    assert al.loc["steep", "slope"] == pytest.approx(-3.0)
+
+
+def test_allocation_refuses_a_budget_off_the_fronts():
+    fronts = {"a": ([10, 12], [10, 4]), "b": ([10, 12], [10, 9])}
+    with pytest.raises(ValueError, match="budget_s=19.0 s must lie between .* 20.00 s"):
+        allocate_slack(fronts, 19.0)
+    with pytest.raises(ValueError, match="fronts is empty"):
+        allocate_slack({}, 10.0)
+
+
+# ---------------------------------------------------------------- optimal driving in a day
+@pytest.fixture(scope="module")
+def little_line():
+    table = pd.DataFrame(dict(station=["A", "B", "C", "D"], distance_m=[700.0, 450.0, 600.0,
+                                                                          np.nan],
+                              gradient_deg=[0.8, -1.2, 0.0, 0.0]))
+    return Line(table, name="little", closed=True)
+
+
+@pytest.fixture(scope="module")
+def driven(little_line):
+    return trip_driving(Vehicle.aalrt(), little_line, supplements=(0.05,), ds=4.0, dv=0.2)
+
+
+def test_trip_driving_meets_the_trip_time_and_allocation_beats_uniform(driven):
+    profiles, table = driven
+    assert set(profiles) == {"optimal +5 % uniform", "optimal +5 % allocated"}
+    for d, g in table.groupby("direction"):
+        g = g.set_index("allocation")
+        # every run meets its target to the time search's tolerance (0.02 s per run)
+        assert (g.max_run_miss_s < 0.05).all()
+        assert g.time_s.to_numpy() == pytest.approx(g.target_time_s.to_numpy(), abs=0.15)
+        # the same trip time, distributed where it saves most: never dearer than uniform
+        # beyond the DP's own discreteness (duality gap of the time search, 0.1 %)
+        assert g.loc["allocated", "net_MJ"] <= g.loc["uniform", "net_MJ"] * 1.001
+        # the hull (chords between the fronts' DP points) estimates the driven energy to the
+        # coarse grid's duality gap (4 m / 0.2 m/s: measured 0.24 %, bound 1 %)
+        assert g.loc["allocated", "net_MJ"] == pytest.approx(g.loc["allocated", "hull_MJ"],
+                                                             rel=0.01)
+
+
+def test_trip_driving_traces_carry_the_driven_runs(driven, little_line):
+    profiles, _ = driven
+    p = profiles["optimal +5 % allocated"]
+    assert p.stations == ["A", "B", "C", "D"]
+    for d in ("forward", "reverse"):
+        for trace, res in zip(p.runs[d], p.results[d], strict=True):
+            assert trace.duration == pytest.approx(res.time_s)
+            assert trace.traction_J[-1] == pytest.approx(res.traction_energy_J, rel=1e-9)
+            assert trace.regen_J[-1] == pytest.approx(res.regen_energy_J, rel=1e-9)
+
+
+def test_trip_driving_refuses_a_supplement_off_range(little_line):
+    with pytest.raises(ValueError, match="supplements must lie in"):
+        trip_driving(Vehicle.aalrt(), little_line, supplements=(-0.1,), ds=4.0, dv=0.2)
+
+
+# ---------------------------------------------------------------- stores over periods
+def _net(positions=(0.0, 2000.0), length=2000.0, **kw):
+    subs = tuple(S.Substation(f"SS{i}", x) for i, x in enumerate(positions))
+    return S.Network(subs, length, **kw)
+
+
+def _profiles(aux=5e3, powers=(P, 20e3, -P), durations=(20, 20, 20)):
+    runs = {d: [S.RunTrace.synthetic(f"{d}{k}", powers, durations, 1000.0) for k in range(2)]
+            for d in ("forward", "reverse")}
+    return S.LineProfiles.synthetic(["A", "B", "C"], [0, 1000, 2000], runs["forward"],
+                                    runs["reverse"], aux)
+
+
+def test_store_period_with_empty_stores_is_the_steady_period():
+    prof, net = _profiles(), _net()
+    a = V.period_row(prof, net, 240.0, offset_s=60.0)
+    b = store_period_row(prof, net.with_storage(0.0, power_W=1e6), 240.0, 60.0, n_periods=4)
+    assert b["net_supply_kWh"] == pytest.approx(a["net_supply_kWh"], rel=1e-6)
+    assert b["receptivity_effective"] == pytest.approx(a["receptivity_effective"], rel=1e-6)
+    assert b["store_drift_kWh"] == 0.0
+
+
+def test_store_takes_what_the_line_would_curtail():
+    """One train regenerating alone: with no store most of its surplus is curtailed; a store
+    at the near substation takes some of it and gives it back to the next traction."""
+    prof, net = _profiles(), _net()
+    a = V.period_row(prof, net, 600.0, offset_s=300.0)
+    b = store_period_row(prof, net.with_storage(2 * V.KWH, power_W=1e6, charge_voltage=830,
+                                                discharge_voltage=820), 600.0, 300.0,
+                         n_periods=6)
+    assert b["net_supply_kWh"] < a["net_supply_kWh"]
+    assert abs(b["store_drift_kWh"]) < 0.01 * b["net_supply_kWh"]
+
+
+def test_store_period_needs_two_periods():
+    with pytest.raises(ValueError, match="n_periods must be >= 2"):
+        store_period_row(_profiles(), _net().with_storage(0.0), 240.0, 0.0, n_periods=1)
+
+
+# ---------------------------------------------------------------- the table
+def test_answer_table_bands_and_shares():
+    prof = _profiles()
+    slow = _profiles(powers=(0.8 * P, 20e3, -0.8 * P), durations=(22, 22, 22))
+    net = _net()
+    table, details = answer_table({"base": prof, "gentle": slow}, net, headways_s=(240.0,),
+                                  n_offsets=6, n_periods=3, store_kWh=2.0)
+    levers = table.index.get_level_values("lever")
+    assert list(levers[:2]) == ["base", "gentle"]
+    assert any(lv.startswith("gentle + 2 kWh stores") for lv in levers)
+    assert any(lv.startswith("gentle + reversible at SS") for lv in levers)
+    e = table["net_supply_kWh_day"]
+    assert (e["min"] <= e["median"]).all() and (e["median"] <= e["max"]).all()
+    assert table.loc[("base", 4.0), ("share_of_reference", "median")] == pytest.approx(1.0)
+    # a cell is its sweep's band, scaled to the 18-h span
+    sw = details[("base", 240.0)]
+    assert e.loc[("base", 4.0), "median"] == pytest.approx(
+        18 * sw.net_supply_kWh_per_h.median())
+    # an inverter never costs the substations energy they would not spend anyway
+    rev = [lv for lv in levers if "reversible" in lv][0]
+    assert e.loc[(rev, 4.0), "median"] <= e.loc[("gentle", 4.0), "median"] + 1e-9
+
+
+def test_answer_table_refuses_a_network_with_devices_and_a_bad_best():
+    net = _net()
+    with pytest.raises(ValueError, match="no stores or inverters"):
+        answer_table({"a": _profiles()}, net.with_storage(0.0), headways_s=(240.0,))
+    with pytest.raises(ValueError, match="best='x' is not a lever"):
+        answer_table({"a": _profiles()}, net, headways_s=(240.0,), best="x")
+    with pytest.raises(ValueError, match="not a whole multiple of n_offsets"):
+        answer_table({"a": _profiles()}, net, headways_s=(241.0,), n_offsets=4)

@@ -11,7 +11,8 @@ import pytest
 from aalrt import Line, Vehicle
 from aalrt import supply as S
 from aalrt.supply import service as V
-from aalrt.supply.answer import (allocate_slack, answer_table, lower_hull, store_period_row,
+from aalrt.supply.answer import (allocate_slack, answer_table, lower_hull,
+                                 receptivity_fixed_point, run_receptivity, store_period_row,
                                  trip_driving)
 
 P = 300e3  # W
@@ -202,3 +203,39 @@ def test_answer_table_refuses_a_network_with_devices_and_a_bad_best():
         answer_table({"a": _profiles()}, net, headways_s=(240.0,), best="x")
     with pytest.raises(ValueError, match="not a whole multiple of n_offsets"):
         answer_table({"a": _profiles()}, net, headways_s=(241.0,), n_offsets=4)
+
+
+# ---------------------------------------------------------------- receptivity per run
+def test_run_receptivity_splits_the_offered_energy_over_the_runs():
+    prof, net = _profiles(), _net()
+    rec = run_receptivity(prof, net, 240.0, n_offsets=4)
+    sw = V.offset_band_sweep(prof, net, 240.0, offset_step_s=60.0)
+    # every kWh offered in the four periods is assigned to exactly one run
+    assert rec.offered_kWh.sum() == pytest.approx(sw.regen_offered_kWh.sum(), rel=1e-9)
+    assert ((rec.receptivity_effective >= 0) & (rec.receptivity_effective <= 1)).all()
+    assert list(rec.index.get_level_values("direction").unique()) == ["forward", "reverse"]
+
+
+def test_run_receptivity_of_a_lone_train_is_what_its_own_line_takes():
+    """A 20-min headway: one train at a time per direction, braking while the other
+    dwells or coasts, so each run's share is far below 1; on a lossless line with an
+    inverter at every substation all of it is taken."""
+    prof, net = _profiles(), _net()
+    lone = run_receptivity(prof, net, 1200.0, n_offsets=4)
+    assert lone.receptivity_injected.max() < 0.6
+    full = run_receptivity(prof, net.lossless().reversible(), 1200.0, n_offsets=4)
+    assert full.receptivity_injected.to_numpy() == pytest.approx(1.0, abs=1e-6)
+
+
+def test_receptivity_fixed_point_reports_its_iterations(little_line):
+    net = _net(positions=(0.0, 1750.0), length=1750.0)
+    prof, hist, rec = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
+                                              n_offsets=4, max_iter=3, tol=0.02, ds=4.0,
+                                              dv=0.2)
+    assert 1 <= len(hist) <= 3
+    assert hist.assumed_mean.iloc[0] == 1.0            # iteration 0: the thesis's assumption
+    # the run receptivities it ends on are the ones it assumed, or it says it stopped early
+    assert hist.largest_move.iloc[-1] <= 0.02 or len(hist) == 3
+    assert ((rec.receptivity_effective >= 0) & (rec.receptivity_effective <= 1)).all()
+    # assuming the line takes less makes braking pay less: never less coasting than at r = 1
+    assert hist.coasting_m.iloc[-1] >= hist.coasting_m.iloc[0] - 1e-6

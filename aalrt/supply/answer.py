@@ -154,16 +154,28 @@ def _segments(line):
     return {d: [s for s in segs if s.direction == d] for d in DIRECTIONS}
 
 
+def _receptivity_of(receptivity, seg) -> float:
+    if isinstance(receptivity, dict):
+        try:
+            return float(receptivity[(seg.direction, seg.label)])
+        except KeyError:
+            raise ValueError(f"receptivity has no entry for run {seg.label!r} ({seg.direction}); "
+                             f"give a float or a dict keyed (direction, run label)") from None
+    return float(receptivity)
+
+
 def _front_job(args):
     vehicle, seg, penalties, receptivity, grid = args
     cbr = simulate_run(vehicle, seg, "cbr").time_s
-    f = optimal_front(vehicle, seg, receptivity, penalties=penalties, **grid)
+    f = optimal_front(vehicle, seg, _receptivity_of(receptivity, seg), penalties=penalties,
+                      **grid)
     return f.assign(run=seg.label, direction=seg.direction, cbr_time_s=cbr)
 
 
 def _drive_job(args):
     vehicle, seg, times, receptivity, grid = args
-    return optimal_runs(vehicle, seg, times, receptivity, at_least_minimum=True, **grid)
+    return optimal_runs(vehicle, seg, times, _receptivity_of(receptivity, seg),
+                        at_least_minimum=True, **grid)
 
 
 def trip_driving(vehicle: Vehicle | None = None, line: Line | None = None,
@@ -175,8 +187,10 @@ def trip_driving(vehicle: Vehicle | None = None, line: Line | None = None,
     ----------
     supplements : sequence of float
         Trip running time = (1 + x) x the CBR trip's (running times only, dwells apart). [-]
-    receptivity : float
-        Share of the surplus regeneration the line takes, assumed by the driving. [-]
+    receptivity : float or dict
+        Share of the surplus regeneration the line takes, assumed by the driving; a dict
+        ``{(direction, run label): share}`` gives each run its own
+        (:func:`receptivity_fixed_point`). [-]
     executor : concurrent.futures.Executor, optional
         Maps the runs (fronts, then the drives).
     penalties : sequence of float, optional
@@ -318,6 +332,130 @@ def _store_job(offset_s, profiles, network, headway_s, dwell_s, n_periods, optio
                             **options)
 
 
+# ------------------------------------------------------------------ receptivity per run
+def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
+                    dwell_s=30.0, n_offsets: int = 12, dt: float = 1.0,
+                    **options) -> pd.DataFrame:
+    """Each run's share of its offered regeneration the line takes, over the offsets.
+
+    The steady period (:func:`steady_window`) of a regular timetable at ``n_offsets``
+    offsets k H / n_offsets, through the load flow; every step of a train between two
+    stations belongs to the run between them. ``receptivity_injected`` is the run's injected
+    over its offered energy summed over the offsets (the expectation over a free phase);
+    ``receptivity_effective`` scales it by the line's effective over injected share (the
+    regenerated current's own line losses, which the load flow cannot assign to a run).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (direction, run label); ``offered_kWh`` (per period, summed over offsets),
+        ``receptivity_injected``, ``receptivity_effective`` [-].
+    """
+    H, n = float(headway_s), int(n_offsets)
+    dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
+          for d in DIRECTIONS}
+    t0, span = steady_window(profiles, H, {d: 0.0 for d in DIRECTIONS}, dw, dt)
+    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s={d: 0.0 for d in
+                                                                        DIRECTIONS}, dwells=dw)
+    per = {}
+    for d in DIRECTIONS:
+        sub = Timetable(tt.table[tt.table["direction"] == d], profiles, validate=False)
+        per[d] = train_powers(sub, dt=dt, t0=t0, t_end=t0 + H)
+    fw, rv = per["forward"], per["reverse"]
+    nf = fw.power_W.shape[1]
+    steps = int(round(H / dt))
+    edges = np.asarray(profiles.chainage, float)
+    offered = {d: np.zeros(len(profiles.runs[d])) for d in DIRECTIONS}
+    injected = {d: np.zeros(len(profiles.runs[d])) for d in DIRECTIONS}
+    tot = dict(inj=0.0, saved=0.0)
+    for k in range(n):
+        shift = int(round(k * steps / n))
+
+        def cat(name, shift=shift):
+            return np.hstack([getattr(fw, name), np.roll(getattr(rv, name), shift, axis=0)])
+
+        tp = TrainPowers(t0, dt, cat("power_W"), cat("traction_W"), cat("regen_W"),
+                         cat("aux_W"), cat("position_m"), cat("active"), {})
+        lf = load_flow(tp, network, **options)
+        ref = load_flow(no_regen(tp), network, **options)
+        off = np.maximum(-lf.requested_W, 0) * dt
+        inj = np.maximum(-lf.train_power_W, 0) * dt
+        tot["inj"] += inj.sum()
+        tot["saved"] += ((ref.substation_W.sum() - ref.inverter_W.sum())
+                         - (lf.substation_W.sum() - lf.inverter_W.sum())) * dt
+        seg = np.clip(np.searchsorted(edges, tp.position_m, side="right") - 1, 0,
+                      len(edges) - 2)
+        for d, cols in (("forward", slice(0, nf)), ("reverse", slice(nf, None))):
+            idx = seg[:, cols] if d == "forward" else len(edges) - 2 - seg[:, cols]
+            np.add.at(offered[d], idx.ravel(), off[:, cols].ravel())
+            np.add.at(injected[d], idx.ravel(), inj[:, cols].ravel())
+    scale = tot["saved"] / tot["inj"] if tot["inj"] > 0 else 1.0
+    rows = []
+    for d in DIRECTIONS:
+        for i, r in enumerate(profiles.runs[d]):
+            o = offered[d][i]
+            rec = injected[d][i] / o if o > 0 else 1.0
+            rows.append(dict(direction=d, run=r.label, offered_kWh=o / KWH,
+                             receptivity_injected=rec,
+                             receptivity_effective=min(1.0, max(0.0, rec * scale))))
+    return pd.DataFrame(rows).set_index(["direction", "run"])
+
+
+def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network: Network,
+                            headway_s: float, supplement: float = 0.05, n_offsets: int = 12,
+                            dwell_s=30.0, max_iter: int = 4, tol: float = 0.01,
+                            executor=None, **grid) -> tuple[LineProfiles, pd.DataFrame,
+                                                            pd.DataFrame]:
+    """Optimal driving that assumes the receptivity the load flow then gives it.
+
+    Iteration 0 drives every run (slack allocated, :func:`trip_driving`) assuming the
+    thesis's receptivity 1; each iteration then runs the day's steady period over the offsets
+    (:func:`run_receptivity`), gives each run its effective receptivity, and drives again,
+    until no run's receptivity moves by more than ``tol`` or ``max_iter`` drives.
+
+    Returns
+    -------
+    profiles : LineProfiles
+        The last drive's traces.
+    history : pandas.DataFrame
+        Per iteration: the median and band of the day's net supply per hour over the offsets
+        [kWh/h], the mean and smallest run receptivity assumed and found [-], the largest
+        move [-], the coasting and braking distance of all runs [m].
+    receptivity : pandas.DataFrame
+        :func:`run_receptivity` of the last drive, with the receptivity it assumed.
+    """
+    vehicle = vehicle or Vehicle.aalrt()
+    line = line or Line.aalrt()
+    label = f"optimal +{100 * float(supplement):g} % allocated"
+    assumed, rows = 1.0, []
+    for it in range(int(max_iter)):
+        prof, _ = trip_driving(vehicle, line, (supplement,), assumed, executor, **grid)
+        p = prof[label]
+        sweep = offset_band_sweep(p, network, headway_s, dwell_s,
+                                  offset_step_s=float(headway_s) / n_offsets)
+        rec = run_receptivity(p, network, headway_s, dwell_s, n_offsets)
+        found = rec.receptivity_effective.to_dict()
+        prev = (assumed if isinstance(assumed, dict)
+                else {k: assumed for k in found})
+        move = max(abs(found[k] - prev[k]) for k in found)
+        res = [r for d in DIRECTIONS for r in p.results[d]]
+        rows.append(dict(iteration=it, net_supply_kWh_per_h_median=float(
+            sweep.net_supply_kWh_per_h.median()), net_supply_kWh_per_h_min=float(
+            sweep.net_supply_kWh_per_h.min()), net_supply_kWh_per_h_max=float(
+            sweep.net_supply_kWh_per_h.max()),
+            assumed_mean=float(np.mean(list(prev.values()))),
+            assumed_min=float(min(prev.values())),
+            found_mean=float(np.mean(list(found.values()))),
+            found_min=float(min(found.values())), largest_move=move,
+            coasting_m=sum(r.coasting_m for r in res), braking_m=sum(r.braking_m for r in res)))
+        rec = rec.assign(assumed=[prev[k] for k in rec.index])
+        if move <= tol:
+            break
+        assumed = found
+    p.driving = f"{label}, receptivity from the load flow"
+    return p, pd.DataFrame(rows), rec
+
+
 # ------------------------------------------------------------------ the table
 def _cells(df: pd.DataFrame, span_h: float) -> dict:
     out = {}
@@ -439,6 +577,8 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
     table = pd.DataFrame(rows).T
     table.index.names = ["lever", "headway [min]"]
     table.columns = pd.MultiIndex.from_tuples(table.columns)
+    table = table[[(q, b) for q in ("net_supply_kWh_day", "receptivity_effective")
+                   for b in BAND]]
     ref = table.xs(list(levers)[0], level="lever")[("net_supply_kWh_day", "median")]
     table[("share_of_reference", "median")] = (
         table[("net_supply_kWh_day", "median")]
@@ -447,4 +587,4 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
 
 
 __all__ = ["FRONT_PENALTIES", "allocate_slack", "answer_table", "lower_hull",
-           "store_period_row", "trip_driving"]
+           "receptivity_fixed_point", "run_receptivity", "store_period_row", "trip_driving"]

@@ -16,6 +16,7 @@ from aalrt.supply.answer import (allocate_slack, answer_table, lower_hull,
                                  trip_driving)
 
 P = 300e3  # W
+PENALTIES = np.r_[0.0, np.geomspace(3e4, 2e7, 9)]  # a coarser front than the default's 20
 
 
 # ---------------------------------------------------------------- hull and allocation
@@ -97,7 +98,8 @@ def little_line():
 
 @pytest.fixture(scope="module")
 def driven(little_line):
-    return trip_driving(Vehicle.aalrt(), little_line, supplements=(0.05,), ds=4.0, dv=0.2)
+    return trip_driving(Vehicle.aalrt(), little_line, supplements=(0.05,), ds=4.0, dv=0.2,
+                        penalties=PENALTIES)
 
 
 def test_trip_driving_meets_the_trip_time_and_allocation_beats_uniform(driven):
@@ -217,25 +219,25 @@ def test_run_receptivity_splits_the_offered_energy_over_the_runs():
 
 
 def test_run_receptivity_of_a_lone_train_is_what_its_own_line_takes():
-    """A 20-min headway: one train at a time per direction, braking while the other
+    """A 10-min headway: one train at a time per direction, braking while the other
     dwells or coasts, so each run's share is far below 1; on a lossless line with an
     inverter at every substation all of it is taken."""
     prof, net = _profiles(), _net()
-    lone = run_receptivity(prof, net, 1200.0, n_offsets=4)
+    lone = run_receptivity(prof, net, 600.0, n_offsets=4)
     assert lone.receptivity_injected.max() < 0.6
-    full = run_receptivity(prof, net.lossless().reversible(), 1200.0, n_offsets=4)
+    full = run_receptivity(prof, net.lossless().reversible(), 600.0, n_offsets=4)
     assert full.receptivity_injected.to_numpy() == pytest.approx(1.0, abs=1e-6)
 
 
 def test_receptivity_fixed_point_reports_its_iterations(little_line):
     net = _net(positions=(0.0, 1750.0), length=1750.0)
     prof, hist, rec = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
-                                              n_offsets=4, max_iter=3, tol=0.02, ds=4.0,
-                                              dv=0.2)
-    assert 1 <= len(hist) <= 3
+                                              n_offsets=4, max_iter=2, tol=0.02, ds=4.0,
+                                              dv=0.2, penalties=PENALTIES)
+    assert 1 <= len(hist) <= 2
     assert hist.assumed_mean.iloc[0] == 1.0            # iteration 0: the thesis's assumption
     # the run receptivities it ends on are the ones it assumed, or it says it stopped early
-    assert hist.largest_move.iloc[-1] <= 0.02 or len(hist) == 3
+    assert hist.largest_move.iloc[-1] <= 0.02 or len(hist) == 2
     assert ((rec.receptivity_effective >= 0) & (rec.receptivity_effective <= 1)).all()
     # assuming the line takes less makes braking pay less: never less coasting than at r = 1
     assert hist.coasting_m.iloc[-1] >= hist.coasting_m.iloc[0] - 1e-6

@@ -20,6 +20,12 @@ Modules, in the order data flows:
 :mod:`~aalrt.supply.schedule_opt`
     the timetable that uses regeneration best: a MILP on the exchange proxy
     (:func:`optimise_timetable`) and a search judged by the load flow (:func:`search_timetable`).
+:mod:`~aalrt.supply.answer`
+    the operator's answer: optimal driving inside the day (slack over a trip by equal
+    marginal energy per second, :func:`~aalrt.supply.answer.trip_driving`; receptivity from
+    the load flow fed back, :func:`~aalrt.supply.answer.receptivity_fixed_point`) and the
+    day's energy per lever and headway over the offsets
+    (:func:`~aalrt.supply.answer.answer_table`).
 :mod:`~aalrt.supply.plots`
     the figures of notebook ``10_line_receptivity``.
 

@@ -11,9 +11,15 @@ import pytest
 from aalrt import Line, Vehicle
 from aalrt import supply as S
 from aalrt.supply import service as V
-from aalrt.supply.answer import (allocate_slack, answer_table, lower_hull,
-                                 receptivity_fixed_point, run_receptivity, store_period_row,
-                                 trip_driving)
+from aalrt.supply.answer import (
+    allocate_slack,
+    answer_table,
+    lower_hull,
+    receptivity_fixed_point,
+    run_receptivity,
+    store_period_row,
+    trip_driving,
+)
 
 P = 300e3  # W
 PENALTIES = np.r_[0.0, np.geomspace(3e4, 2e7, 9)]  # a coarser front than the default's 20
@@ -105,7 +111,7 @@ def driven(little_line):
 def test_trip_driving_meets_the_trip_time_and_allocation_beats_uniform(driven):
     profiles, table = driven
     assert set(profiles) == {"optimal +5 % uniform", "optimal +5 % allocated"}
-    for d, g in table.groupby("direction"):
+    for _direction, g in table.groupby("direction"):
         g = g.set_index("allocation")
         # every run meets its target to the time search's tolerance (0.02 s per run)
         assert (g.max_run_miss_s < 0.05).all()

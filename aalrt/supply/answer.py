@@ -50,8 +50,7 @@ from ..run import simulate_run
 from ..vehicle import Vehicle
 from .loadflow import load_flow
 from .network import Network
-from .service import (BAND, KWH, _map, _sums, no_regen, offset_band_sweep, period_row,
-                      steady_window)
+from .service import BAND, KWH, _map, _sums, no_regen, offset_band_sweep, period_row, steady_window
 from .timetable import DIRECTIONS, LineProfiles, RunTrace, Timetable, TrainPowers, train_powers
 
 #: Time penalties of the fronts [J/s]: 0 (least energy) to past the flat-out driving of the
@@ -136,7 +135,7 @@ def allocate_slack(fronts: dict, budget_s: float) -> pd.DataFrame:
     segs.sort(key=lambda s: s[0])
     alloc = {k: [float(t[0]), float(e[0]), 0.0] for k, (t, e) in hulls.items()}
     left = B - t_min
-    for slope, k, t0, t1, e0, e1 in segs:
+    for slope, k, t0, t1, _e0, _e1 in segs:
         if left <= 1e-12:
             break
         take = min(t1 - t0, left)
@@ -272,9 +271,9 @@ def store_period_row(profiles: LineProfiles, network: Network, headway_s: float,
     their initial charge and averages the last half of them; ``store_drift_kWh`` is the
     mean change per period of the energy the stores hold over those, and
     ``period_change_kWh`` the change of the net supply between the last two periods (both
-    ~0 once periodic; the drift bounds what the stores lend to or borrow from the average). The effective receptivity's reference
-    is the same trains with no regeneration reaching the line on ``reference`` (default
-    ``network`` without its stores).
+    ~0 once periodic; the drift bounds what the stores lend to or borrow from the average).
+    The effective receptivity's reference is the same trains with no regeneration reaching
+    the line on ``reference`` (default ``network`` without its stores).
 
     Returns
     -------

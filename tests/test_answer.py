@@ -190,7 +190,8 @@ def test_answer_table_bands_and_shares():
     levers = table.index.get_level_values("lever")
     assert list(levers[:2]) == ["base", "gentle"]
     assert any(lv.startswith("gentle + 2 kWh stores") for lv in levers)
-    assert any(lv.startswith("gentle + reversible at SS") for lv in levers)
+    assert "gentle + one reversible substation" in set(levers)
+    assert details[("reversible site", 240.0)] in {"SS0", "SS1"}
     e = table["net_supply_kWh_day"]
     assert (e["min"] <= e["median"]).all() and (e["median"] <= e["max"]).all()
     assert table.loc[("base", 4.0), ("share_of_reference", "median")] == pytest.approx(1.0)

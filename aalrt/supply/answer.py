@@ -30,7 +30,8 @@ Issue 20, parts 4 and 6. Two steps:
      carry charge between periods, so each offset runs ``n_periods`` steady periods and takes
      the last (:func:`store_period_row`, the drift between the last two periods reported);
    * ``+ one reversible substation``: an inverter at the one substation where it saves most
-     (every substation tried), on top of the best driving row.
+     at the median offset (every substation tried, at each headway), on top of the best
+     driving row.
 
    Each ``+`` row adds its lever alone to the best driving row (not to each other), so that
    the rows say which lever pays most at which headway.
@@ -506,7 +507,9 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
         (the median day over the reference lever's median, same headway).
     details : dict
         The sweeps behind every cell (``{(lever, headway_s): DataFrame}``), the timetable
-        searches and the reversible-substation trial.
+        searches (``("timetable", h)``), the store rows (``("stores", h)``), the
+        reversible-substation trial (``("reversible", h)``: the median day with an inverter
+        at each substation) and the site chosen (``("reversible site", h)``).
     """
     from .schedule_opt import search_timetable
 
@@ -568,10 +571,11 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
                                    offset_step_s=step)
             trial[sub.name] = sw
         pick = min(trial, key=lambda k: float(trial[k].net_supply_kWh.median()))
-        rows[(f"{best} + reversible at {pick}", h / 60)] = _cells(trial[pick], span_h)
+        rows[(f"{best} + one reversible substation", h / 60)] = _cells(trial[pick], span_h)
         details[("reversible", h)] = pd.DataFrame(
             {k: {"median_net_supply_kWh_day": float(v.net_supply_kWh_per_h.median()) * span_h}
-             for k, v in trial.items()}).T
+             for k, v in trial.items()}).T.rename_axis("substation")
+        details[("reversible site", h)] = pick
         note(f"+ reversible, {h / 60:g} min")
     table = pd.DataFrame(rows).T
     table.index.names = ["lever", "headway [min]"]

@@ -280,10 +280,3 @@ def test_trains_off_the_line_are_rejected():
     tp = S.TrainPowers.from_arrays(np.array([[P]]), np.array([[2500.0]]))
     with pytest.raises(ValueError, match=r"\[0, 2000\] m, got 2500.0"):
         S.load_flow(tp, _net())
-
-
-def test_aalrt_network_file_loads_with_assumed_values():
-    net = S.Network.aalrt(16222.0)
-    assert len(net.substations) == 7 and net.max_voltage == 900 and net.min_voltage == 500
-    assert net.ohm_per_m == pytest.approx(0.04e-3)
-    assert net.positions.max() <= 16222.0

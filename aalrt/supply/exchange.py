@@ -8,7 +8,13 @@ section s:
 
     used_s = min(eta_tr Q_s, D_s),  Q_s = sum of offered regeneration, D_s = sum of demand,
 
-the braking trains give used_s / eta_tr, the substations supply D_s - used_s. Sections are
+the braking trains give used_s / eta_tr, the substations supply D_s - used_s. The
+receptivity is the share of the offered regeneration *delivered* to other trains,
+sum(used) / sum(Q): it never rises as eta_tr falls (used is non-decreasing in eta_tr), so a
+lossier exchange never looks better. The share *taken* from the braking trains,
+sum(used / eta_tr) / sum(Q), includes the transmission loss and does rise as eta_tr falls where
+the demand limits the exchange; it is reported as ``receptivity_injected``, never as the
+headline. Sections are
 the stretches between neighbouring substations (``sections="substations"``) or the whole line
 (``sections="line"``, the model's limit for a lossless, fully connected line: with zero
 conductor resistance it agrees with :func:`aalrt.supply.load_flow`). No voltages, no
@@ -53,8 +59,10 @@ def energy_exchange(trains: TrainPowers, network: Network, efficiency: float = 0
         Same keys as :meth:`aalrt.supply.LoadFlowResult.ledger` where they apply
         (``regen_offered_J``, ``regen_injected_J`` = taken from the braking trains,
         ``regen_absorbed_by_trains_J`` = delivered, ``regen_wasted_J``, ``substation_J``,
-        ``line_loss_J`` = the transmission loss, ``receptivity``), plus ``used_W`` per step.
-        [J], [-]
+        ``line_loss_J`` = the transmission loss), plus ``used_W`` per step, and two shares of
+        the offered regeneration: ``receptivity`` (= ``receptivity_effective``, delivered to
+        other trains; monotone in ``efficiency``) and ``receptivity_injected`` (taken from the
+        braking trains, transmission loss included; not monotone, not for ranking). [J], [-]
     """
     eta = float(efficiency)
     if not 0 < eta <= 1:
@@ -70,10 +78,13 @@ def energy_exchange(trains: TrainPowers, network: Network, efficiency: float = 0
     dt = trains.dt
     offered = Q.sum() * dt
     taken = used.sum() / eta * dt
+    delivered = used.sum() * dt
     return dict(
         traction_J=trains.traction_W.sum() * dt, aux_J=trains.aux_W.sum() * dt,
         regen_generated_J=trains.regen_W.sum() * dt, regen_offered_J=offered,
-        regen_injected_J=taken, regen_absorbed_by_trains_J=used.sum() * dt,
+        regen_injected_J=taken, regen_absorbed_by_trains_J=delivered,
         regen_wasted_J=offered - taken, substation_J=(D - used).sum() * dt,
-        line_loss_J=taken - used.sum() * dt, demand_J=D.sum() * dt,
-        receptivity=taken / offered if offered > 0 else np.nan, used_W=used.sum(1))
+        line_loss_J=taken - delivered, demand_J=D.sum() * dt,
+        receptivity=delivered / offered if offered > 0 else np.nan,
+        receptivity_effective=delivered / offered if offered > 0 else np.nan,
+        receptivity_injected=taken / offered if offered > 0 else np.nan, used_W=used.sum(1))

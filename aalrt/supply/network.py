@@ -7,6 +7,22 @@ systems: U_max1 = 900 V (highest permanent voltage, regeneration is curtailed ab
 U_min1 = 500 V (lowest permanent voltage, traction is flagged below it).
 
 Positions are chainages along the forward direction of the line (Ayat-2 = 0 m). [m]
+
+Two conductor models (``Network.conductors``):
+
+``"two-track"`` (the AALRT file's default)
+    each track's catenary and its rails form one loop of resistance (r_catenary + r_rail) per
+    metre *of that track*; the two tracks are joined (cross-bonded, positive and return) only at
+    the substations. A train on one track then reaches the other track's copper only through a
+    substation.
+``"single"``
+    one equivalent conductor for both tracks, paralleled everywhere (resistances per metre of
+    route, both tracks together). It underestimates line losses against the two-track model
+    (:mod:`aalrt.supply.loadflow`) and is kept as an option.
+
+Reference headways of the East-West line (:data:`REFERENCE_HEADWAYS_S`, also in the data file):
+3 min planned (ERC's next step), 6 min design at opening (ERC), 20-25 min in 2024 service
+(13-17 of the 41 cars in use).
 """
 
 from __future__ import annotations
@@ -22,6 +38,19 @@ from ..vehicle import data_dir
 
 EN50163_750V = {"U_min1": 500.0, "U_n": 750.0, "U_max1": 900.0}
 """EN 50163 permanent voltage limits for 750 V DC traction systems. [V]"""
+
+CONDUCTOR_MODELS = ("two-track", "single")
+"""The conductor models a :class:`Network` can use (module docstring)."""
+
+REFERENCE_HEADWAYS_S = {"planned": 180.0, "design": 360.0, "service_2024": (1200.0, 1500.0)}
+"""Reference headways of the AALRT East-West line: 3 min planned by ERC, 6 min design at
+opening (ERC), 20-25 min in 2024 service (13-17 of 41 cars in use). [s]"""
+
+_FILE_KEYS = ("name", "nominal_voltage_v", "max_voltage_v", "min_voltage_v", "conductors",
+              "substation_defaults", "substations", "storage_defaults", "reversible_defaults",
+              "reference_headways_s")
+_SUBSTATION_KEYS = ("name", "position_m", "no_load_voltage_v", "internal_resistance_ohm",
+                    "rating_kw")
 
 
 def _positive(name: str, value, allow_zero: bool = False) -> float:
@@ -141,12 +170,17 @@ class Network:
     length_m : float
         Length of the electrified line; substations must lie within [0, length_m]. [m]
     catenary_ohm_per_km, rail_ohm_per_km : float
-        Resistances of the overhead line and of the return rails, per km of route (both tracks
-        bonded: one equivalent conductor). Zero makes a lossless line. [ohm/km]
+        Resistances of the overhead line and of the return rails per km: of *each track* under
+        ``conductors="two-track"``, of the route (both tracks together) under ``"single"``.
+        Zero makes a lossless line. [ohm/km]
     max_voltage, min_voltage : float
         EN 50163 permanent limits (900 V and 500 V for 750 V systems). [V]
     stores, inverters : tuple
         Wayside stores and inverting substations (empty by default).
+    conductors : {"single", "two-track"}
+        The conductor model (module docstring). A network built in code defaults to
+        ``"single"``, the meaning its resistances always had; the AALRT file
+        (:meth:`aalrt`) defaults to ``"two-track"``.
     """
 
     substations: tuple
@@ -160,6 +194,7 @@ class Network:
     inverters: tuple = ()
     name: str = "network"
     source: str | None = field(default=None, compare=False)
+    conductors: str = "single"
 
     def __post_init__(self):
         object.__setattr__(self, "substations", tuple(self.substations))
@@ -170,7 +205,13 @@ class Network:
         _positive("rail_ohm_per_km", self.rail_ohm_per_km, allow_zero=True)
         if not self.substations:
             raise ValueError("a Network needs at least one substation")
+        if self.conductors not in CONDUCTOR_MODELS:
+            raise ValueError(f"conductors must be one of {CONDUCTOR_MODELS}, got "
+                             f"{self.conductors!r}")
         names = [s.name for s in self.substations]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"substation names must be unique, {dup} appear more than once")
         for s in self.substations:
             if not 0 <= s.position_m <= self.length_m:
                 raise ValueError(f"substation {s.name!r} at {s.position_m:g} m lies outside the "
@@ -199,42 +240,114 @@ class Network:
 
     # ----------------------------------------------------------------- build
     @classmethod
-    def from_yaml(cls, path: str | Path, length_m: float | None = None) -> Network:
+    def from_yaml(cls, path: str | Path, length_m: float | None = None,
+                  conductors: str | None = None) -> Network:
         """Read a network file (format of ``data/power/aalrt_substations.yaml``).
 
-        ``length_m`` defaults to the last substation's position.
+        Parameters
+        ----------
+        path : str or Path
+        length_m : float, optional
+            Length of the line; default the last substation's position. A substation beyond
+            it, or before 0 m, is an error naming the substation and the file. [m]
+        conductors : {"two-track", "single"}, optional
+            Conductor model; default the file's ``conductors.model`` (``"single"`` for a file
+            with one pair of resistances, the older format).
         """
         path = Path(path)
-        raw = yaml.safe_load(path.read_text())
         try:
-            d = raw.get("substation_defaults", {})
-            cond = raw.get("conductors", {})
-            subs = []
-            for i, s in enumerate(raw["substations"]):
-                try:
-                    subs.append(Substation(
-                        str(s["name"]), float(s["position_m"]),
-                        float(s.get("no_load_voltage_v", d.get("no_load_voltage_v", 825))),
-                        float(s.get("internal_resistance_ohm",
-                                    d.get("internal_resistance_ohm", 0.02))),
-                        1e3 * float(s.get("rating_kw", d.get("rating_kw", 2500)))))
-                except (KeyError, TypeError, ValueError) as err:
-                    raise ValueError(f"{path}: substations[{i}] = {s!r}: {err}") from None
-            length = length_m if length_m is not None else max(s.position_m for s in subs)
-            return cls(tuple(subs), float(length),
-                       float(cond.get("catenary_ohm_per_km", 0.03)),
-                       float(cond.get("rail_ohm_per_km", 0.01)),
+            raw = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as err:
+            raise ValueError(f"{path}: not valid YAML: {err}") from None
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path}: a network file is a mapping of {list(_FILE_KEYS)}, got "
+                             f"{type(raw).__name__}")
+        unknown = sorted(set(raw) - set(_FILE_KEYS))
+        if unknown:
+            raise ValueError(f"{path}: unknown key(s) {unknown}; known keys are "
+                             f"{list(_FILE_KEYS)}")
+        if "substations" not in raw or not isinstance(raw["substations"], list):
+            raise ValueError(f"{path}: missing field 'substations' (a list of "
+                             f"{{name, position_m}})")
+        d = raw.get("substation_defaults") or {}
+        model, cat, rail = cls._conductors_of(path, raw.get("conductors") or {}, conductors)
+        subs = []
+        for i, s in enumerate(raw["substations"]):
+            if not isinstance(s, dict):
+                raise ValueError(f"{path}: substations[{i}] = {s!r} must be a mapping with "
+                                 f"'name' and 'position_m'")
+            bad = sorted(set(s) - set(_SUBSTATION_KEYS))
+            if bad:
+                raise ValueError(f"{path}: substations[{i}] ({s.get('name')!r}): unknown key(s) "
+                                 f"{bad}; known keys are {list(_SUBSTATION_KEYS)}")
+            try:
+                subs.append(Substation(
+                    str(s["name"]), float(s["position_m"]),
+                    float(s.get("no_load_voltage_v", d.get("no_load_voltage_v", 825))),
+                    float(s.get("internal_resistance_ohm",
+                                d.get("internal_resistance_ohm", 0.02))),
+                    1e3 * float(s.get("rating_kw", d.get("rating_kw", 2500)))))
+            except KeyError as err:
+                raise ValueError(f"{path}: substations[{i}] = {s!r}: missing field {err}") \
+                    from None
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"{path}: substations[{i}] = {s!r}: {err}") from None
+        if not subs:
+            raise ValueError(f"{path}: 'substations' is empty; a network needs at least one")
+        length = length_m if length_m is not None else max(s.position_m for s in subs)
+        try:
+            return cls(tuple(subs), float(length), cat, rail,
                        float(raw.get("max_voltage_v", EN50163_750V["U_max1"])),
                        float(raw.get("min_voltage_v", EN50163_750V["U_min1"])),
                        float(raw.get("nominal_voltage_v", EN50163_750V["U_n"])),
-                       name=str(raw.get("name", path.stem)), source=str(path))
+                       name=str(raw.get("name", path.stem)), source=str(path),
+                       conductors=model)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{path}: {err}") from None
+
+    @staticmethod
+    def _conductors_of(path, cond: dict, conductors: str | None):
+        """(model, catenary, rail) [ohm/km] from a file's ``conductors`` block."""
+        if not isinstance(cond, dict):
+            raise ValueError(f"{path}: 'conductors' must be a mapping, got {cond!r}")
+        if "model" not in cond:  # the older format: one pair, the equivalent conductor
+            unknown = sorted(set(cond) - {"catenary_ohm_per_km", "rail_ohm_per_km"})
+            if unknown:
+                raise ValueError(f"{path}: conductors: unknown key(s) {unknown}")
+            if conductors not in (None, "single"):
+                raise ValueError(f"{path}: conductors={conductors!r} asked for, but the file "
+                                 f"gives only the equivalent single conductor")
+            return ("single", float(cond.get("catenary_ohm_per_km", 0.03)),
+                    float(cond.get("rail_ohm_per_km", 0.01)))
+        unknown = sorted(set(cond) - {"model", "per_track", "equivalent"})
+        if unknown:
+            raise ValueError(f"{path}: conductors: unknown key(s) {unknown}; known keys are "
+                             f"['model', 'per_track', 'equivalent']")
+        model = cond["model"] if conductors is None else conductors
+        if model not in CONDUCTOR_MODELS:
+            raise ValueError(f"{path}: conductors model must be one of {CONDUCTOR_MODELS}, got "
+                             f"{model!r}")
+        block = "per_track" if model == "two-track" else "equivalent"
+        vals = cond.get(block)
+        if not isinstance(vals, dict):
+            raise ValueError(f"{path}: conductors: missing block {block!r} for the "
+                             f"{model!r} model")
+        try:
+            return model, float(vals["catenary_ohm_per_km"]), float(vals["rail_ohm_per_km"])
         except KeyError as err:
-            raise ValueError(f"{path}: missing field {err}") from None
+            raise ValueError(f"{path}: conductors.{block}: missing field {err}") from None
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{path}: conductors.{block}: {err}") from None
 
     @classmethod
-    def aalrt(cls, length_m: float | None = None) -> Network:
-        """The assumed AALRT network, ``data/power/aalrt_substations.yaml``."""
-        return cls.from_yaml(data_dir() / "power" / "aalrt_substations.yaml", length_m)
+    def aalrt(cls, length_m: float | None = None, conductors: str | None = None) -> Network:
+        """The assumed AALRT network, ``data/power/aalrt_substations.yaml``.
+
+        Nine substations, each track's catenary modelled (``conductors="two-track"``, the
+        default); ``conductors="single"`` gives the equivalent single conductor instead.
+        """
+        return cls.from_yaml(data_dir() / "power" / "aalrt_substations.yaml", length_m,
+                             conductors)
 
     def defaults(self) -> dict:
         """The ``storage_defaults`` and ``reversible_defaults`` of the source file (SI)."""
@@ -276,7 +389,8 @@ class Network:
     # ------------------------------------------------------------ quantities
     @property
     def ohm_per_m(self) -> float:
-        """Loop resistance (catenary + rail) per metre of route. [ohm/m]"""
+        """Loop resistance (catenary + rail) per metre: of one track under ``"two-track"``,
+        of the route under ``"single"``. [ohm/m]"""
         return (self.catenary_ohm_per_km + self.rail_ohm_per_km) / 1e3
 
     @property

@@ -444,3 +444,28 @@ def test_load_flow_ledger_names_its_receptivity():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         S.load_flow(_day(), _net())  # an accurate result warns of nothing
+
+
+def test_store_step_the_line_takes_but_for_the_leakage_settles():
+    """The first 400 s of a 10-min CBR day with 5 kWh stores (AALRT network): at step 166 one
+    train offers 44.86 kW and the stores, at the powers their energy allows (second pass), take
+    all of it but 0.24 W after the line losses, while the nine blocking diodes' leakage (G_OFF)
+    absorbs 0.61 W at 900 V. Held at U_max1 the train had to inject 0.37 W more than it offers
+    and was released; released, nothing fixed the voltage and it was held again: the step never
+    settled (a LoadFlowWarning in notebook 10's store study). A clamped train may now feed the
+    leakage beyond its offer: the step settles, and the excess is at most that leakage."""
+    import aalrt
+
+    prof = S.LineProfiles.from_line(aalrt.Vehicle.aalrt(), driving="cbr")
+    tt = S.Timetable.regular(prof, 600.0, 30.0, 1800.0)
+    tp = S.train_powers(tt, dt=1.0, t_end=400.0)
+    net = S.Network.aalrt(prof.length_m).with_storage(5 * 3.6e6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LoadFlowWarning)
+        lf = S.load_flow(tp, net)
+    assert lf.converged.all()
+    excess = np.where(lf.curtailed, -lf.train_power_W - np.maximum(-lf.requested_W, 0), 0.0)
+    leak_at_umax = len(net.substations) * G_OFF * (net.max_voltage - 825.0) * net.max_voltage
+    assert excess.max() <= leak_at_umax
+    assert lf.curtailed[166].any()  # the step of the old cycle is exercised
+    np.testing.assert_array_less(np.abs(lf.balance_W()), 1e-6 * np.abs(tp.power_W).sum(1) + 1e-6)

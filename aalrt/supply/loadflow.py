@@ -827,7 +827,14 @@ class _Nodes:
             a2 = (apply & ~changed)[:, None]
             cur = curtail[loc]
             taken = I_new[:, m_tr] * vmax  # power a clamped train injects
-            new_curt = np.where(cur, taken <= offer * (1 + 1e-9),
+            # a clamped train stays clamped while it injects at most its offer, plus what the
+            # blocking diodes' leakage (G_OFF, a regularisation, < 1 W) absorbs at this solve:
+            # where the line takes the offer but for a fraction of a watt, the leakage alone
+            # would otherwise release the train, and the step then cycled between released
+            # (nothing fixes the voltage) and clamped again
+            leak = np.where(~on, np.maximum(G_OFF * (V_new[:, m_sub] - E) * V_new[:, m_sub], 0.0),
+                            0.0).sum(1)
+            new_curt = np.where(cur, taken <= offer * (1 + 1e-9) + leak[:, None],
                                 (V_new[:, m_tr] > vmax) & (offer > 0))
             # one train per step and iteration changes: curtail first (the free train highest
             # above U_max1), else release (the curtailing train asked for most beyond its
@@ -867,7 +874,8 @@ class _Nodes:
             since[loc] = np.where(apply & changed, 0, since[loc] + 1)
             # a step whose every voltage-setting device is off floats (only the diodes' leakage
             # fixes its voltage): switch the rectifiers on if the trains draw more than they
-            # offer (with the losses), else hold the largest regenerating train at U_max1
+            # offer (with the losses and the stores' constant powers), else hold the largest
+            # regenerating train at U_max1
             fixed = sub_on[loc].any(1) | curtail[loc].any(1)
             if inv_on.size:
                 fixed |= inv_on[loc].any(1)
@@ -876,8 +884,13 @@ class _Nodes:
             floating = np.flatnonzero(~fixed)
             if floating.size:
                 # surplus after the line losses of the last solve (a balance without them
-                # would clamp a train where the rectifiers must conduct)
-                surplus = (offer - demand)[floating].sum(1) - loss_r[floating] > 0
+                # would clamp a train where the rectifiers must conduct), the stores' constant
+                # powers included (a store charging at its clipped power is a load: without
+                # it a train was clamped, then released for injecting more than it offers)
+                net_inj = (offer - demand)[floating].sum(1) - loss_r[floating]
+                if m_st.any():
+                    net_inj = net_inj + s_st[floating].sum(1)
+                surplus = net_inj > 0
                 fr = loc[floating]
                 sub_on[fr[~surplus]] = True
                 big = np.argmax(offer[floating[surplus]], axis=1)

@@ -1,9 +1,14 @@
-"""Time a full AALRT service day through the DC load flow (issue 13).
+"""Time a full AALRT service day through the DC load flow (issues 13 and 20).
 
 Writes ``results/bench_supply.csv``: one row per stage (run traces, timetable, train powers,
-load flow, exchange model, a headway scan through a process pool) with its wall time and the
-day's key numbers. Target: a full service day -- both directions, 18 h, 6-min headway, 1 s
-steps -- in <= 30 s on 2 cores (traces + timetable + powers + load flow).
+load flow, exchange model, a headway scan through a process pool, and the 18-h load flow alone
+at the 6-min design and the 3-min planned headway) with its wall time, its target where the
+issues set one, and the day's key numbers. Targets: a full service day -- both directions, 18 h,
+6-min headway, 1 s steps -- in <= 30 s on 2 cores (traces + timetable + powers + load flow;
+issue 13); an 18-h load flow <= 2 s (issue 20). The network is the AALRT default
+(``Network.aalrt``: nine substations at stations, two-track conductors cross-bonded at the
+substations); CBR driving, 30 s dwells, reverse offset half a headway. Each load-flow row is the
+best of ``REPEATS`` runs (the machine is shared), with the default threads (``workers``).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 import aalrt
@@ -22,16 +28,27 @@ from aalrt.supply.service import KWH, headway_scan
 
 OUT = Path(__file__).resolve().parent.parent / "results" / "bench_supply.csv"
 HEADWAY_S, SPAN_S, DT_S, DWELL_S = 360.0, 18 * 3600.0, 1.0, 30.0
-TARGET_S = 30.0
+DAY_TARGET_S = 30.0  # issue 13: traces + timetable + powers + load flow of the 6-min day
+LOADFLOW_TARGET_S = 2.0  # issue 20: an 18-h load flow
+REPEATS = 3
+
+
+def _best(fn, repeats=REPEATS):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
 
 
 def main() -> pd.DataFrame:
     rows = []
 
-    def stage(name, fn):
+    def stage(name, fn, target=np.nan):
         t = time.perf_counter()
         out = fn()
-        rows.append(dict(stage=name, wall_s=time.perf_counter() - t))
+        rows.append(dict(stage=name, wall_s=time.perf_counter() - t, target_s=target))
         return out
 
     t_all = time.perf_counter()
@@ -44,17 +61,30 @@ def main() -> pd.DataFrame:
     day = time.perf_counter() - t_all
     led = lf.ledger()
     ex = stage("exchange model", lambda: S.energy_exchange(tp, net))
+    for h in (360.0, 180.0):
+        tt_h = S.Timetable.regular(prof, h, DWELL_S, SPAN_S)
+        tp_h = S.train_powers(tt_h, dt=DT_S)
+        wall, lf_h = _best(lambda tp_h=tp_h: S.load_flow(tp_h, net))
+        led_h = lf_h.ledger()
+        rows.append(dict(stage=f"load flow alone, 18 h, {h / 60:g}-min headway (best of {REPEATS})",
+                         wall_s=wall, target_s=LOADFLOW_TARGET_S, lf_steps=tp_h.n_steps,
+                         lf_slots=tp_h.power_W.shape[1], lf_iterations=lf_h.iterations,
+                         lf_unconverged_steps=led_h["unconverged_steps"],
+                         lf_substation_kWh=led_h["substation_J"] / KWH,
+                         lf_line_loss_kWh=led_h["line_loss_J"] / KWH,
+                         lf_receptivity_injected=led_h["receptivity"]))
     workers = min(2, os.cpu_count() or 1)
     with ProcessPoolExecutor(workers) as pool:
         scan = stage(f"headway scan 2-20 min, 6 days ({workers} processes)",
                      lambda: headway_scan(prof, net, [120, 240, 360, 600, 900, 1200],
-                                          executor=pool, span_s=SPAN_S))
+                                          executor=pool, span_s=SPAN_S, effective=False))
     df = pd.DataFrame(rows)
+    df["network"] = f"{net.name}: {len(net.substations)} substations, {net.conductors}"
     df["steps"] = tp.n_steps
     df["slots"] = tp.power_W.shape[1]
     df["trains"] = tt.n_trains
     df["day_wall_s"] = day
-    df["target_s"] = TARGET_S
+    df["day_target_s"] = DAY_TARGET_S
     df["receptivity_loadflow"] = led["receptivity"]
     df["receptivity_exchange"] = ex["receptivity"]
     df["substation_kWh"] = led["substation_J"] / KWH
@@ -71,9 +101,9 @@ def main() -> pd.DataFrame:
 
 if __name__ == "__main__":
     out = main()
-    print(out[["stage", "wall_s"]].to_string(index=False))
+    print(out[["stage", "wall_s", "target_s"]].to_string(index=False))
     day = out.day_wall_s.iloc[0]
     print(f"service day (18 h, both directions, 6-min headway, 1 s steps): {day:.1f} s "
-          f"(target <= {TARGET_S:g} s) -> {OUT}")
-    print(f"receptivity {out.receptivity_loadflow.iloc[0]:.3f} (load flow), "
+          f"(target <= {DAY_TARGET_S:g} s) -> {OUT}")
+    print(f"receptivity (injected) {out.receptivity_loadflow.iloc[0]:.3f} (load flow), "
           f"{out.receptivity_exchange.iloc[0]:.3f} (exchange, sections between substations)")

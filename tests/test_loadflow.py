@@ -469,3 +469,26 @@ def test_store_step_the_line_takes_but_for_the_leakage_settles():
     assert excess.max() <= leak_at_umax
     assert lf.curtailed[166].any()  # the step of the old cycle is exercised
     np.testing.assert_array_less(np.abs(lf.balance_W()), 1e-6 * np.abs(tp.power_W).sum(1) + 1e-6)
+
+
+def test_blocked_linear_solves_equal_one_solve(monkeypatch):
+    """The linear solves run LINEAR_BLOCK steps at a time (for the caches): every step's
+    elimination is independent of the others', so blocks of 7 steps give the very voltages
+    of one solve over all steps (elementwise operations, bit for bit), under both models."""
+    from aalrt.supply import loadflow
+
+    rng = np.random.default_rng(4)
+    T, n = 100, 6
+    tp = S.TrainPowers.from_arrays(rng.uniform(-1.5 * P, 1.5 * P, (T, n)),
+                                   rng.uniform(0, 4000, (T, n)))
+    trk = rng.integers(0, 2, (T, n))
+    for cond in ("single", "two-track"):
+        net = _net((0.0, 1500.0, 4000.0), 4000.0, conductors=cond).with_storage(
+            3.6e6, at=["SS1"])
+        one = S.load_flow(tp, net, track=trk)
+        monkeypatch.setattr(loadflow, "LINEAR_BLOCK", 7)
+        blocked = S.load_flow(tp, net, track=trk)
+        monkeypatch.undo()
+        np.testing.assert_array_equal(one.train_voltage, blocked.train_voltage)
+        np.testing.assert_array_equal(one.store_W, blocked.store_W)
+        assert one.curtailed.any() and one.ledger()["regen_stored_J"] > 0

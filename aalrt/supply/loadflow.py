@@ -101,6 +101,10 @@ counting curtailment and the low-voltage limit) by more than this share of the d
 CHUNK_STEPS = 16384
 """Largest number of steps solved together in one chunk (one thread each). [-]"""
 
+LINEAR_BLOCK = 2048
+"""Steps per linear solve within a chunk: the elimination sweeps row by row along the chain,
+and with more steps its rows (one per node and array) spill out of the caches. [-]"""
+
 METHODS = ("thomas", "banded", "sparse")
 
 # device kinds
@@ -641,8 +645,22 @@ class _Nodes:
 
         Arrays are (len(rows), N) in device order; returns the devices' node voltages, the
         current each node injects into the line, the line losses of each step, and the
-        smallest pivot of each step (<= 0: the matrix was not positive definite).
+        smallest pivot of each step (<= 0: the matrix was not positive definite). Solved
+        :data:`LINEAR_BLOCK` steps at a time, so that the elimination's rows stay in cache.
         """
+        n = len(rows)
+        if n <= LINEAR_BLOCK:
+            return self._solve_block(rows, G, J, clamp, Vc, method)
+        V, inj = np.empty((n, self.N)), np.empty((n, self.N))
+        loss, piv = np.empty(n), np.empty(n)
+        for b in range(0, n, LINEAR_BLOCK):
+            sl = slice(b, b + LINEAR_BLOCK)
+            V[sl], inj[sl], loss[sl], piv[sl] = self._solve_block(
+                rows[sl], G[sl], J[sl], clamp[sl], Vc[sl], method)
+        return V, inj, loss, piv
+
+    def _solve_block(self, rows, G, J, clamp, Vc, method):
+        """:meth:`_solve_linear` for one block of steps."""
         n, N = len(rows), self.N
         flat = (self.perm[rows] + N * np.arange(n)[:, None]).T  # (N, n) into (n, N)
         Gs, Js = G.ravel()[flat], J.ravel()[flat]

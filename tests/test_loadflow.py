@@ -385,7 +385,9 @@ def _write(tmp_path, edit):
 
 @pytest.mark.parametrize("edit, match", [
     (lambda r: r["substations"].append({"name": "Depot", "position_m": -300}),
-     r"net.yaml: substations\[9\] .*'Depot'.*position_m must be finite and >= 0, got -300"),
+     r"net.yaml: substation 'Depot' at -300 m lies outside the line \[0, 16222\] m"),
+    (lambda r: r["substations"].append({"name": "Nowhere", "position_m": float("nan")}),
+     r"net.yaml: substations\[9\] .*'Nowhere'.*position_m must be a finite chainage"),
     (lambda r: r["substations"].append({"name": "Far", "position_m": 20000}),
      r"net.yaml: substation 'Far' at 20000 m lies outside the line \[0, 16222\] m"),
     (lambda r: r["substations"].append({"name": "CMC-2", "position_m": 2000}),

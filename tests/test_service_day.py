@@ -283,3 +283,26 @@ def test_lever_table_bands_each_lever_and_headway():
     assert (tab.loc["gentle", ("share_of_reference", "median")] < 1).all()
     with pytest.raises(ValueError, match="at least one"):
         V.lever_table({}, net, [120])
+
+
+def test_steady_period_refuses_offset_outside_headway_and_short_headway():
+    """The steady-period path (period_row, service_day(span_s="period"), offset_band_sweep)
+    builds its timetable from first departures: the offset and the headway are checked there
+    too, naming the value and what is allowed."""
+    prof, net = _profiles(), _net()
+    for off in (120.0, -5.0, float("nan")):
+        with pytest.raises(ValueError, match=r"offset_s must lie in \[0, headway_s\) = "
+                                             r"\[0, 120\) s .*got"):
+            V.period_row(prof, net, 120.0, offset_s=off)
+    with pytest.raises(ValueError, match=r"offset_s must lie in \[0, headway_s\) = \[0, 120\)"):
+        V.service_day(prof, net, 120.0, span_s="period", offset_s=130.0)
+    with pytest.raises(ValueError, match="not both"):
+        V.period_row(prof, net, 120.0, offset_s=10.0,
+                     first_departure_s={"forward": 0.0, "reverse": 10.0})
+    with pytest.raises(ValueError, match=r"headway_s must be > 0, got 0"):
+        V.period_row(prof, net, 0.0)
+    with pytest.raises(ValueError, match=r"headway_s=20 s is below the minimum 30 s .* 'B'"):
+        V.period_row(prof, net, 20.0, dwell_s=30.0)
+    with pytest.raises(ValueError, match=r"headway_s=20 s is below the minimum 30 s .* 'B'"):
+        V.offset_band_sweep(prof, net, 20.0, dwell_s=30.0)
+    assert V.period_row(prof, net, 120.0, offset_s=0.0)["offset_s"] == 0.0

@@ -85,7 +85,10 @@ class Substation:
     rating_W: float = 2.5e6
 
     def __post_init__(self):
-        _positive(f"substation {self.name!r} position_m", self.position_m, allow_zero=True)
+        # finite here; whether it lies on the line, [0, length_m], the Network checks
+        if not np.isfinite(float(self.position_m)):
+            raise ValueError(f"substation {self.name!r} position_m must be a finite chainage "
+                             f"[m], got {self.position_m!r}")
         _positive(f"substation {self.name!r} no_load_voltage", self.no_load_voltage)
         _positive(f"substation {self.name!r} internal_resistance", self.internal_resistance)
         _positive(f"substation {self.name!r} rating_W", self.rating_W)
@@ -215,7 +218,8 @@ class Network:
         for s in self.substations:
             if not 0 <= s.position_m <= self.length_m:
                 raise ValueError(f"substation {s.name!r} at {s.position_m:g} m lies outside the "
-                                 f"line [0, {self.length_m:g}] m")
+                                 f"line [0, {self.length_m:g}] m (chainages from the first "
+                                 f"terminus; a substation must stand on the line it feeds)")
             if s.no_load_voltage >= self.max_voltage:
                 raise ValueError(f"substation {s.name!r}: no_load_voltage {s.no_load_voltage:g} V "
                                  f"must be below max_voltage {self.max_voltage:g} V")

@@ -306,3 +306,67 @@ def test_steady_period_refuses_offset_outside_headway_and_short_headway():
     with pytest.raises(ValueError, match=r"headway_s=20 s is below the minimum 30 s .* 'B'"):
         V.offset_band_sweep(prof, net, 20.0, dwell_s=30.0)
     assert V.period_row(prof, net, 120.0, offset_s=0.0)["offset_s"] == 0.0
+
+
+# ------------------------------------------------------------ running-time slack (part 4)
+def _hyperbolic_fronts():
+    """E_i(t) = c_i + a_i / t sampled every 0.05 s over [t0_i, 1.6 t0_i]: convex, and the trip
+    of total time T at least energy has t_i = sqrt(a_i) T / sum_j sqrt(a_j) (equal marginal
+    energy -a_i / t_i^2), inside every front for the T used below."""
+    a = {"r1": 4e9, "r2": 2.25e9, "r3": 9e9}
+    t0 = {"r1": 80.0, "r2": 60.0, "r3": 100.0}
+    fronts = {k: (np.arange(t0[k], 1.6 * t0[k] + 1e-9, 0.05),) for k in a}
+    fronts = {k: (t, 2e6 + a[k] / t) for k, (t,) in fronts.items()}
+    return a, t0, fronts
+
+
+def test_slack_goes_where_a_second_saves_most():
+    a, t0, fronts = _hyperbolic_fronts()
+    T = 1.2 * sum(t0.values())
+    alloc = V.allocate_slack(fronts, T)
+    exact = {k: np.sqrt(a[k]) * T / sum(np.sqrt(list(a.values()))) for k in a}
+    assert alloc["time_s"].sum() == pytest.approx(T, abs=1e-9)
+    for k in a:  # the sampling (0.05 s) bounds how far the hull's optimum can sit
+        assert alloc.loc[k, "time_s"] == pytest.approx(exact[k], abs=0.1)
+    # equal marginal energy per second, to the slope change over one 0.05 s sample
+    lam = alloc.attrs["multiplier_J_per_s"]
+    np.testing.assert_allclose(alloc["marginal_J_per_s"], lam, rtol=2e-3)
+    assert lam == pytest.approx(-a["r1"] / exact["r1"] ** 2, rel=2e-3)
+    # against a uniform +20 % of each run's shortest time: same trip time, less energy
+    cmp = V.slack_comparison(fronts, t0, 0.2)
+    assert cmp.loc["total", "uniform_time_s"] == pytest.approx(T)
+    assert cmp.loc["total", "allocated_time_s"] == pytest.approx(T)
+    uniform_exact = sum(2e6 + a[k] / (1.2 * t0[k]) for k in a)
+    optimum_exact = sum(2e6 + a[k] / exact[k] for k in a)
+    assert cmp.loc["total", "uniform_energy_J"] == pytest.approx(uniform_exact, rel=1e-6)
+    assert cmp.loc["total", "allocated_energy_J"] == pytest.approx(optimum_exact, rel=1e-6)
+    assert cmp.attrs["saving_J"] == pytest.approx(uniform_exact - optimum_exact, rel=1e-3)
+    assert cmp.attrs["saving_J"] > 0
+
+
+def test_slack_on_fronts_with_ends_and_a_rising_part():
+    """A run whose front ends (it cannot run slower) gets its whole range, and slack goes to a
+    segment that costs energy (a rising front) only once every saving one is full."""
+    fronts = {"short": ([50.0, 60.0], [5e6, 4e6]),         # saves 1e5 J/s, ends at 60 s
+              "long": ([100.0, 110.0, 130.0], [8e6, 7.5e6, 7.6e6])}  # saves 5e4 J/s, then rises
+    alloc = V.allocate_slack(fronts, 165.0)
+    assert alloc.loc["short", "time_s"] == 60.0 and alloc.loc["long", "time_s"] == 105.0
+    alloc = V.allocate_slack(fronts, 180.0)   # 10 s into the rising segment
+    assert alloc.loc["long", "time_s"] == 120.0
+    assert alloc.attrs["multiplier_J_per_s"] == pytest.approx(5e3)
+    assert alloc.loc["long", "energy_J"] == pytest.approx(7.55e6)
+
+
+def test_slack_refuses_what_no_front_can_give():
+    fronts = {"r": ([50.0, 60.0], [5e6, 4e6])}
+    with pytest.raises(ValueError, match=r"total_time_s=70.0 s must lie within the fronts' "
+                                         r"range \[50, 60\] s"):
+        V.allocate_slack(fronts, 70.0)
+    with pytest.raises(ValueError, match=r"front 'r': running times must increase"):
+        V.allocate_slack({"r": ([60.0, 50.0], [4e6, 5e6])}, 55.0)
+    with pytest.raises(ValueError, match=r"run 'r': 66 s \(\+10 %\) lies outside its front"):
+        V.uniform_slack(fronts, {"r": 60.0}, 0.1)
+    with pytest.raises(ValueError, match=r"base_times_s has no time for run 'r'"):
+        V.uniform_slack(fronts, {}, 0.1)
+    with pytest.raises(ValueError, match=r"fraction must be >= 0"):
+        V.uniform_slack(fronts, {"r": 50.0}, -0.1)

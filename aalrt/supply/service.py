@@ -521,3 +521,140 @@ def lever_table(levers: dict, network: Network, headways_s, n_offsets: int = 20,
     out[("share_of_reference", "median")] = med / ref.reindex(
         med.index.get_level_values("headway_min")).to_numpy()
     return out
+
+
+# ------------------------------------------------------------ running-time slack over the runs
+def _lower_hull(t, e):
+    """Vertices of the lower convex hull of the points (t, e), t ascending (Andrew's chain)."""
+    pts = []
+    for p in zip(t, e, strict=True):
+        while len(pts) >= 2 and ((pts[-1][0] - pts[-2][0]) * (p[1] - pts[-2][1])
+                                 - (pts[-1][1] - pts[-2][1]) * (p[0] - pts[-2][0])) <= 0:
+            pts.pop()
+        pts.append(p)
+    h = np.array(pts, float)
+    return h[:, 0], h[:, 1]
+
+
+def _fronts(fronts) -> dict:
+    """``{label: (times [s], energies [J])}`` checked, each reduced to its lower convex hull."""
+    if not fronts:
+        raise ValueError("fronts must hold at least one run: {label: (times_s, energies_J)}")
+    out = {}
+    for label, (t, e) in fronts.items():
+        t, e = np.asarray(t, float), np.asarray(e, float)
+        if t.ndim != 1 or t.shape != e.shape or t.size < 1:
+            raise ValueError(f"front {label!r}: times and energies must be 1-d arrays of one "
+                             f"length, got shapes {t.shape} and {e.shape}")
+        if not (np.isfinite(t).all() and np.isfinite(e).all()):
+            raise ValueError(f"front {label!r}: times and energies must be finite")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError(f"front {label!r}: running times must increase, got {t.tolist()}")
+        out[label] = _lower_hull(t, e)
+    return out
+
+
+def _energy_at(hull, t):
+    ht, he = hull
+    return float(np.interp(t, ht, he))
+
+
+def allocate_slack(fronts, total_time_s: float) -> pd.DataFrame:
+    """Running time of each run for a trip of ``total_time_s`` at least energy (issue 20 part 4).
+
+    Each run's front -- net energy against running time, e.g. :func:`aalrt.optimal_runs` at a
+    few running times -- is taken as its lower convex hull, piecewise linear between the points
+    given (the optimal driving of a time between two points is no worse than mixing theirs). The
+    slack (``total_time_s`` - the sum of the shortest times) goes to the runs where a second
+    saves most: the hulls' segments are filled in order of their slope, so at the optimum every
+    run that received slack and is not at an end of its front has the same marginal energy per
+    second, ``marginal_J_per_s`` (the multiplier of the trip-time constraint; equal marginal
+    energy on each run's front). Exact for the piecewise-linear hulls.
+
+    Parameters
+    ----------
+    fronts : dict
+        ``{label: (times_s, energies_J)}``, each run's running times (increasing) and net energy
+        at each. [s], [J]
+    total_time_s : float
+        Sum of the runs' running times (dwells not included), within the fronts' range. [s]
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: ``time_s``, ``slack_s`` (beyond its shortest time), ``energy_J`` and
+        ``marginal_J_per_s`` (the slope of its hull where the allocation ends: the multiplier for
+        the run the last second went to, the slope it stopped below or above for the others);
+        ``attrs["multiplier_J_per_s"]`` is the common marginal energy.
+    """
+    hulls = _fronts(fronts)
+    T = float(total_time_s)
+    lo = sum(h[0][0] for h in hulls.values())
+    hi = sum(h[0][-1] for h in hulls.values())
+    if not (np.isfinite(T) and lo - 1e-9 <= T <= hi + 1e-9):
+        raise ValueError(f"total_time_s={total_time_s!r} s must lie within the fronts' range "
+                         f"[{lo:.6g}, {hi:.6g}] s (the sums of their shortest and longest times)")
+    segs = []  # (slope, label, dt)
+    for label, (ht, he) in hulls.items():
+        for k in range(len(ht) - 1):
+            dt = ht[k + 1] - ht[k]
+            segs.append(((he[k + 1] - he[k]) / dt, label, dt))
+    segs.sort(key=lambda s: s[0])  # a hull's slopes increase, so each run fills in order
+    time = {label: h[0][0] for label, h in hulls.items()}
+    left = T - lo
+    lam = np.nan
+    for slope, label, dt in segs:
+        if left <= 0:
+            break
+        take = min(dt, left)
+        time[label] += take
+        left -= take
+        lam = slope
+    rows = []
+    for label, h in hulls.items():
+        ht, he = h
+        t = min(max(time[label], ht[0]), ht[-1])
+        k = int(np.clip(np.searchsorted(ht, t, side="left") - 1, 0, max(len(ht) - 2, 0)))
+        slope = (he[k + 1] - he[k]) / (ht[k + 1] - ht[k]) if len(ht) > 1 else np.nan
+        rows.append(dict(run=label, time_s=t, slack_s=t - ht[0], energy_J=_energy_at(h, t),
+                         marginal_J_per_s=slope))
+    out = pd.DataFrame(rows).set_index("run")
+    out.attrs["multiplier_J_per_s"] = float(lam)
+    return out
+
+
+def uniform_slack(fronts, base_times_s, fraction: float) -> pd.DataFrame:
+    """Each run at its base time (e.g. the CBR run's) plus the same share ``fraction`` (+x %),
+    its energy on its front's lower hull (:func:`allocate_slack`); one row per run."""
+    hulls = _fronts(fronts)
+    f = float(fraction)
+    if not np.isfinite(f) or f < 0:
+        raise ValueError(f"fraction must be >= 0 (the share added to each run's time), got "
+                         f"{fraction!r}")
+    rows = []
+    for label, h in hulls.items():
+        if label not in base_times_s:
+            raise ValueError(f"base_times_s has no time for run {label!r}")
+        t = float(base_times_s[label]) * (1 + f)
+        if not h[0][0] - 1e-9 <= t <= h[0][-1] + 1e-9:
+            raise ValueError(f"run {label!r}: {t:.6g} s (+{100 * f:g} %) lies outside its front "
+                             f"[{h[0][0]:.6g}, {h[0][-1]:.6g}] s")
+        rows.append(dict(run=label, time_s=t, energy_J=_energy_at(h, t)))
+    return pd.DataFrame(rows).set_index("run")
+
+
+def slack_comparison(fronts, base_times_s, fraction: float) -> pd.DataFrame:
+    """Uniform +x % on every run against the same trip time allocated by equal marginal energy
+    (:func:`uniform_slack`, :func:`allocate_slack`): per run the two times and energies, and a
+    ``total`` row. The allocation's total energy is never above the uniform one's (same total
+    time, and the uniform times are one feasible allocation)."""
+    uni = uniform_slack(fronts, base_times_s, fraction)
+    opt = allocate_slack(fronts, float(uni["time_s"].sum()))
+    out = pd.DataFrame({"uniform_time_s": uni["time_s"], "uniform_energy_J": uni["energy_J"],
+                        "allocated_time_s": opt["time_s"], "allocated_energy_J": opt["energy_J"],
+                        "marginal_J_per_s": opt["marginal_J_per_s"]})
+    out.loc["total"] = out.sum(numeric_only=True)
+    out.loc["total", "marginal_J_per_s"] = opt.attrs["multiplier_J_per_s"]
+    out.attrs["saving_J"] = float(out.loc["total", "uniform_energy_J"]
+                                  - out.loc["total", "allocated_energy_J"])
+    return out

@@ -41,6 +41,9 @@ def main(n: int = 10, limit_s: float = 900.0) -> pd.DataFrame:
                 log, _ = proc.communicate()
                 hung = True
             dt = time.perf_counter() - t
+            if hung or proc.returncode != 0:  # keep the evidence: what the batch printed
+                (ROOT / "results").mkdir(exist_ok=True)
+                (ROOT / "results" / f"bench_batch_hang_run{i}.log").write_text(log or "")
             quiet = "without encryption" not in log and "KeyboardInterrupt" not in log
             rows.append(dict(run=i, seconds=round(dt, 1), exit_code=proc.returncode,
                              hung=hung, quiet=quiet))

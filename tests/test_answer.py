@@ -2,8 +2,6 @@
 marginal energy per second, optimal driving traces in the day, the store lever's periodic
 steady state, and the lever table's shape and bands. Synthetic lines (seconds in total)."""
 
-import itertools
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,9 +10,7 @@ from aalrt import Line, Vehicle
 from aalrt import supply as S
 from aalrt.supply import service as V
 from aalrt.supply.answer import (
-    allocate_slack,
     answer_table,
-    lower_hull,
     receptivity_fixed_point,
     run_receptivity,
     store_period_row,
@@ -26,71 +22,38 @@ PENALTIES = np.r_[0.0, np.geomspace(3e4, 2e7, 9)]  # a coarser front than the de
 
 
 # ---------------------------------------------------------------- hull and allocation
-def test_lower_hull_drops_points_above_the_chord_and_slower_costlier_ones():
-    t, e = lower_hull([10, 11, 12, 14, 20, 25], [10, 9, 5, 4, 3, 3.5])
-    # (11, 9) lies above the chord (10,10)-(12,5); (25, 3.5) is slower and costs more
-    assert list(t) == [10, 12, 14, 20] and list(e) == [10, 5, 4, 3]
-    slopes = np.diff(e) / np.diff(t)
-    assert np.all(np.diff(slopes) > 0)          # convex: the saving per second shrinks
-
-
-def test_lower_hull_refuses_an_empty_or_ragged_front():
-    with pytest.raises(ValueError, match="finite time_s and energy"):
-        lower_hull([], [])
-    with pytest.raises(ValueError, match="finite time_s and energy"):
-        lower_hull([1, 2], [1, np.nan])
-
-
 def _brute(fronts, budget, step=0.01):
     """Least total energy over every split of the budget on a 0.01 s grid (hull
-    interpolation), for two or three runs."""
-    hulls = {k: lower_hull(*v) for k, v in fronts.items()}
-    keys = list(hulls)
-    grids = [np.arange(hulls[k][0][0], hulls[k][0][-1] + 1e-9, step) for k in keys[:-1]]
+    interpolation), for two runs."""
+    hulls = V._fronts(fronts)
+    (ta, ea), (tb, eb) = hulls.values()
     best = np.inf
-    for combo in itertools.product(*grids):
-        last = budget - sum(combo)
-        t_l, e_l = hulls[keys[-1]]
-        if not (t_l[0] - 1e-9 <= last <= t_l[-1] + 1e-9):
-            continue
-        e = sum(np.interp(c, *hulls[k]) for c, k in zip(combo, keys, strict=False))
-        best = min(best, e + np.interp(last, t_l, e_l))
+    for t in np.arange(ta[0], ta[-1] + 1e-9, step):
+        last = budget - t
+        if tb[0] - 1e-9 <= last <= tb[-1] + 1e-9:
+            best = min(best, np.interp(t, ta, ea) + np.interp(last, tb, eb))
     return best
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_allocation_is_the_least_energy_split_of_the_budget(seed):
-    """Against a brute-force search over splits: the greedy hull allocation is the optimum of
-    the piecewise-linear fronts (to the brute force's 0.01 s grid)."""
+    """Against a brute-force search over splits of random convex-ish fronts: the greedy hull
+    allocation is the optimum of the piecewise-linear fronts (to the brute force's 0.01 s
+    grid)."""
     rng = np.random.default_rng(seed)
     fronts = {}
     for k in "ab":
         t = np.sort(rng.uniform(10, 20, 6))
         e = 50 * np.exp(-(t - 10) / rng.uniform(2, 6)) + rng.uniform(0, 0.5, 6)
         fronts[k] = (t, e)
-    lo = sum(lower_hull(*v)[0][0] for v in fronts.values())
-    hi = sum(lower_hull(*v)[0][-1] for v in fronts.values())
+    hulls = V._fronts(fronts)
+    lo = sum(h[0][0] for h in hulls.values())
+    hi = sum(h[0][-1] for h in hulls.values())
     budget = lo + 0.4 * (hi - lo)
-    al = allocate_slack(fronts, budget)
+    al = V.allocate_slack(fronts, budget)
     assert al.time_s.sum() == pytest.approx(budget, abs=1e-9)
-    assert al.energy.sum() <= _brute(fronts, budget) + 1e-6
-    assert al.energy.sum() >= _brute(fronts, budget) - 0.05   # the brute force's grid error
-
-
-def test_allocation_gives_the_slack_to_the_steeper_front_first():
-    fronts = {"steep": ([10, 12], [10, 4]), "flat": ([10, 12], [10, 9])}
-    al = allocate_slack(fronts, 22.0)
-    assert al.loc["steep", "time_s"] == pytest.approx(12.0)
-    assert al.loc["flat", "time_s"] == pytest.approx(10.0)
-    assert al.loc["steep", "slope"] == pytest.approx(-3.0)
-
-
-def test_allocation_refuses_a_budget_off_the_fronts():
-    fronts = {"a": ([10, 12], [10, 4]), "b": ([10, 12], [10, 9])}
-    with pytest.raises(ValueError, match="budget_s=19.0 s must lie between .* 20.00 s"):
-        allocate_slack(fronts, 19.0)
-    with pytest.raises(ValueError, match="fronts is empty"):
-        allocate_slack({}, 10.0)
+    assert al.energy_J.sum() <= _brute(fronts, budget) + 1e-6
+    assert al.energy_J.sum() >= _brute(fronts, budget) - 0.05   # the brute force's grid error
 
 
 # ---------------------------------------------------------------- optimal driving in a day

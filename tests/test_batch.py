@@ -64,12 +64,16 @@ class Fake:
 @pytest.fixture
 def fake(monkeypatch):
     monkeypatch.setattr(batch, "ProcessPoolExecutor", ThreadPoolExecutor)  # the CLI's pool
+    # Ctrl-C raises KeyboardInterrupt even where pytest runs as a background job (which starts
+    # with SIGINT ignored)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def install(**kw):
         f = Fake(**kw)
         monkeypatch.setattr(papermill, "execute_notebook", f)
         return f
-    return install
+    yield install
+    signal.signal(signal.SIGINT, previous)
 
 
 def run(runs, out, **kw):

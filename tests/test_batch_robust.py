@@ -332,7 +332,10 @@ def test_real_ctrl_c_exits_130_without_tracebacks(tmp_path):
 
     cmd = [sys.executable, "-m", "aalrt.batch", "--run", "Ayat-2:Ayat-1", "--out",
            str(tmp_path), "--workers", "1", "--no-whole-line", "--seeds", "1"]
+    # a shell's background job starts with SIGINT ignored, and a child inherits that: give the
+    # batch the default disposition, as a terminal's foreground process has
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
                             stderr=subprocess.PIPE, text=True)
     runs = tmp_path / "runs"
     deadline = time.time() + 180

@@ -7,8 +7,11 @@ Issue 20, parts 4 and 6. Two steps:
    time T_i. A trip (every run of one direction) given a total running time sum_i T_i = B
    uses least energy when every run sits at the same slope dE_i/dT_i of its front (equal
    marginal energy per second; the Lagrange condition of min sum_i E_i s.t. sum_i T_i = B):
-   :func:`allocate_slack` finds it on the fronts' lower convex hulls, exactly for the
-   piecewise-linear hulls (greedy on the hull segments, steepest saving per second first).
+   :func:`aalrt.supply.service.allocate_slack` finds it on the fronts' lower convex hulls,
+   exactly for the piecewise-linear hulls (greedy on the hull segments, steepest saving per
+   second first). The hull's energy at an allocated time is an estimate: between two points
+   of a DP front the run driven at that time differs from the chord by the grid's duality
+   gap (either way).
    The alternative it is measured against is the uniform supplement, every run at
    (1 + x) times its CBR time. Either set of running times is then driven by
    :func:`aalrt.driving.optimal_runs` (the time search meets each target), so the traces the
@@ -51,101 +54,22 @@ from ..run import simulate_run
 from ..vehicle import Vehicle
 from .loadflow import load_flow
 from .network import Network
-from .service import BAND, KWH, _map, _sums, no_regen, offset_band_sweep, period_row, steady_window
+from .service import (
+    BAND,
+    KWH,
+    _map,
+    _sums,
+    allocate_slack,
+    no_regen,
+    offset_band_sweep,
+    period_row,
+    steady_window,
+)
 from .timetable import DIRECTIONS, LineProfiles, RunTrace, Timetable, TrainPowers, train_powers
 
 #: Time penalties of the fronts [J/s]: 0 (least energy) to past the flat-out driving of the
 #: AALRT runs (about 5 MW/s gives the minimum running time to 0.1 s there).
 FRONT_PENALTIES = np.r_[0.0, np.geomspace(2e4, 2e7, 19)]
-
-
-# ------------------------------------------------------------------ slack over a trip
-def lower_hull(time_s, energy) -> tuple[np.ndarray, np.ndarray]:
-    """Lower convex hull of points (T, E), from the fastest point to the least-energy one.
-
-    Points slower than the least-energy point are dropped (more time that costs more energy
-    is never chosen). Returns the hull's vertices sorted by time.
-    """
-    t = np.asarray(time_s, float)
-    e = np.asarray(energy, float)
-    if t.size == 0 or t.shape != e.shape or not (np.all(np.isfinite(t))
-                                                  and np.all(np.isfinite(e))):
-        raise ValueError("a front needs finite time_s and energy of equal length, at least one")
-    order = np.lexsort((e, t))
-    t, e = t[order], e[order]
-    stop = int(np.argmin(e))          # the least-energy point (the earliest of equals)
-    t, e = t[:stop + 1], e[:stop + 1]
-    hull = []
-    for p in zip(t, e, strict=True):
-        if hull and abs(p[0] - hull[-1][0]) < 1e-12:
-            continue                  # same time, higher energy (sorted): not on the hull
-        while len(hull) >= 2:
-            (t1, e1), (t2, e2) = hull[-2], hull[-1]
-            if (e2 - e1) * (p[0] - t1) >= (p[1] - e1) * (t2 - t1):   # hull[-1] not below chord
-                hull.pop()
-            else:
-                break
-        hull.append(p)
-    h = np.array(hull)
-    return h[:, 0], h[:, 1]
-
-
-def allocate_slack(fronts: dict, budget_s: float) -> pd.DataFrame:
-    """Running times of the runs of a trip that meet ``budget_s`` with least energy.
-
-    Parameters
-    ----------
-    fronts : dict
-        ``{run label: (time_s, energy)}`` per run, each any set of points of its front
-        (energy in any unit, the same for all runs; reduced to :func:`lower_hull`).
-    budget_s : float
-        The trip's total running time, at least the sum of the fronts' fastest points and at
-        most the sum of their least-energy points' times (past that the extra time is unused:
-        ValueError names both ends). [s]
-
-    Returns
-    -------
-    pandas.DataFrame
-        Index run label; ``time_s`` the allocated running time, ``energy`` its value on the
-        hull, ``slope`` the
-        marginal energy per second of the last hull segment used (energy unit per s, <= 0).
-        ``energy`` is an estimate: between two points of a DP front the run driven at the
-        allocated time differs from the chord by the grid's duality gap (either way).
-
-    Notes
-    -----
-    Greedy on the hull segments, steepest saving per second first: exact for convex
-    piecewise-linear fronts (the continuous knapsack); every run then sits on a segment of
-    slope >= the common slope lambda of the last segment taken (equal marginal energy per
-    second, up to the hull's vertices).
-    """
-    if not fronts:
-        raise ValueError("fronts is empty: give at least one run's front")
-    hulls = {k: lower_hull(*v) for k, v in fronts.items()}
-    t_min = sum(float(t[0]) for t, _ in hulls.values())
-    t_max = sum(float(t[-1]) for t, _ in hulls.values())
-    B = float(budget_s)
-    if not (np.isfinite(B) and t_min - 1e-9 <= B <= t_max + 1e-9):
-        raise ValueError(f"budget_s={B!r} s must lie between the fastest trip on the fronts, "
-                         f"{t_min:.2f} s, and the least-energy trip's {t_max:.2f} s")
-    segs = []   # (slope, label, t0, t1, e0, e1)
-    for k, (t, e) in hulls.items():
-        for i in range(len(t) - 1):
-            segs.append(((e[i + 1] - e[i]) / (t[i + 1] - t[i]), k, t[i], t[i + 1], e[i],
-                         e[i + 1]))
-    segs.sort(key=lambda s: s[0])
-    alloc = {k: [float(t[0]), float(e[0]), 0.0] for k, (t, e) in hulls.items()}
-    left = B - t_min
-    for slope, k, t0, t1, _e0, _e1 in segs:
-        if left <= 1e-12:
-            break
-        take = min(t1 - t0, left)
-        a = alloc[k]
-        a[0] += take
-        a[1] += slope * take
-        a[2] = slope
-        left -= take
-    return pd.DataFrame(alloc, index=["time_s", "energy", "slope"]).T.rename_axis("run")
 
 
 # ------------------------------------------------------------------ optimal driving in the day
@@ -224,15 +148,15 @@ def trip_driving(vehicle: Vehicle | None = None, line: Line | None = None,
     for d in DIRECTIONS:
         fd = fr[fr.direction == d]
         cbr = fd.groupby("run", sort=False).cbr_time_s.first()
-        fronts = {k: (g.time_s.to_numpy(), g.net_MJ.to_numpy())
+        fronts = {k: (g.time_s.to_numpy(), 1e6 * g.net_MJ.to_numpy())
                   for k, g in fd.groupby("run", sort=False)}
         for x in xs:
             budget = (1.0 + x) * float(cbr.sum())
-            lo = sum(lower_hull(*v)[0][0] for v in fronts.values())
+            lo = sum(float(v[0][0]) for v in fronts.values())   # the fastest trip on the grid
             al = allocate_slack(fronts, max(budget, lo))
             times[(d, x, "uniform")] = ((1.0 + x) * cbr).to_dict()
             times[(d, x, "allocated")] = al.time_s.to_dict()
-            predicted[(d, x)] = float(al.energy.sum())
+            predicted[(d, x)] = float(al.energy_J.sum()) / 1e6
     keys = [(x, a) for x in xs for a in ("uniform", "allocated")]
     jobs = [(vehicle, s, [times[(s.direction, x, a)][s.label] for x, a in keys], receptivity,
              grid) for s in flat]
@@ -589,5 +513,5 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
     return table, details
 
 
-__all__ = ["FRONT_PENALTIES", "allocate_slack", "answer_table", "lower_hull",
-           "receptivity_fixed_point", "run_receptivity", "store_period_row", "trip_driving"]
+__all__ = ["FRONT_PENALTIES", "answer_table", "receptivity_fixed_point", "run_receptivity",
+           "store_period_row", "trip_driving"]

@@ -178,11 +178,23 @@ def _execute_notebook(src: Path, dst: Path, parameters: dict, kernel: str,
     alone for minutes)."""
     import papermill as pm
 
-    pm.execute_notebook(str(src), str(dst), kernel_name=kernel, parameters=parameters,
-                        progress_bar=progress, cwd=str(NOTEBOOKS),
-                        engine_name=_papermill_engine(),
-                        execution_timeout=timeout_s,
-                        cancel_path=str(cancel_path) if cancel_path else None)
+    from .widgets import STATIC_ENV
+
+    # the kernel started here (it inherits this environment) draws each explorer's default
+    # figure once instead of a live widget, whose messages nothing reads in a batch
+    previous = os.environ.get(STATIC_ENV)
+    os.environ[STATIC_ENV] = "1"
+    try:
+        pm.execute_notebook(str(src), str(dst), kernel_name=kernel, parameters=parameters,
+                            progress_bar=progress, cwd=str(NOTEBOOKS),
+                            engine_name=_papermill_engine(),
+                            execution_timeout=timeout_s,
+                            cancel_path=str(cancel_path) if cancel_path else None)
+    finally:
+        if previous is None:
+            os.environ.pop(STATIC_ENV, None)
+        else:
+            os.environ[STATIC_ENV] = previous
 
 
 # ------------------------------------------------------------------ files and hashes

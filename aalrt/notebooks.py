@@ -83,7 +83,10 @@ def bounded_poll_client(base=None):
     and the poll never returns. Seen in 2 of 30 and 6 of 38 papermill executions of a
     notebook with one explorer cell; a poll bounded to a few seconds finds the reply at
     its next slice. Here every poll of the shell and IOPub channels lasts at most
-    :data:`POLL_SLICE_S`, then polls again, so a lost wake-up costs at most that.
+    :data:`POLL_SLICE_S`, then polls again, so a lost wake-up costs at most that. It is
+    not the whole story: with it, one batch of 9 still waited on an idle kernel that had
+    run the explorer cell (2026-12-19), so the batch's kernels also draw explorers without
+    a widget (:data:`aalrt.widgets.STATIC_ENV`) and every cell has a timeout.
 
     The quiet shutdown: jupyter_client 8.10 interrupts a kernel before asking it to shut
     down, and ipykernel logs "KeyboardInterrupt caught in kernel" on every successful

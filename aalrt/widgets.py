@@ -22,6 +22,7 @@ snaps to the grid at the first move.
 from __future__ import annotations
 
 import functools
+import os
 
 SLIDER_WIDTH = "640px"
 LABEL_WIDTH = "150px"
@@ -142,4 +143,29 @@ def explore(fn, **sliders):
     if not sliders:
         raise TypeError("explore() needs at least one slider keyword, e.g. gradient_deg=None")
     controls = {k: (v if v is not None else slider(k)) for k, v in sliders.items()}
+    if os.environ.get(STATIC_ENV) == "1":
+        return _static(fn, controls)
     return explorer_class()(fn, **controls)
+
+
+#: Environment variable that makes :func:`explore` draw the default figure once, with no
+#: widget (set by :mod:`aalrt.batch` for the kernels it starts).
+STATIC_ENV = "AALRT_STATIC_EXPLORERS"
+
+
+def _static(fn, controls):
+    """The explorer without a widget: ``fn`` at the sliders' values, once, and the placeholder.
+
+    For kernels with no front end that are not tested as such: the batch's papermill runs,
+    where an ipywidgets ``interactive`` with its Output widget sends comm messages that
+    nothing reads, and where ipykernel 7 under nbclient was seen to leave the cell's reply
+    unread (the batch then waited on an idle kernel: issue 19). The saved notebook shows
+    the same figure of the default values as the widget's fallback.
+    """
+    from IPython.display import display
+    from ipywidgets.widgets.interaction import show_inline_matplotlib_plots
+
+    fn(**{k: c.value for k, c in controls.items()})
+    show_inline_matplotlib_plots()
+    names = ", ".join(c.description for c in controls.values())
+    display({"text/plain": PLACEHOLDER.format(names=names)}, raw=True)

@@ -189,3 +189,32 @@ def test_published_against_recomputed_labels_outliers():
     assert [t.get_text() for t in ax.texts] == ["b"]          # only the 25 % outlier
     with pytest.raises(ValueError, match="published has 2 values, recomputed 3"):
         plots.plot_published([1, 2], [1, 2, 3])
+
+
+def test_static_explorer_draws_the_default_figure_once(monkeypatch):
+    """In the batch's kernels (AALRT_STATIC_EXPLORERS=1) an explorer is no widget: fn runs
+    once at the sliders' values and nothing is returned to display as a widget."""
+    calls = []
+    monkeypatch.setenv(widgets.STATIC_ENV, "1")
+    out = widgets.explore(lambda gradient_deg, x: calls.append((gradient_deg, x)),
+                          gradient_deg=None, x=widgets.slider("x", 0, 2, 0.5, 1.5))
+    assert out is None and calls == [(0.0, 1.5)]
+    monkeypatch.delenv(widgets.STATIC_ENV)
+    live = widgets.explore(lambda gradient_deg: calls.append(gradient_deg), gradient_deg=None)
+    assert live is not None and calls[-1] == 0.0   # a live explorer again
+
+
+def test_the_batch_starts_its_kernels_with_static_explorers(monkeypatch, tmp_path):
+    import os
+
+    import papermill
+
+    from aalrt import batch
+
+    seen = {}
+    monkeypatch.delenv(widgets.STATIC_ENV, raising=False)
+    monkeypatch.setattr(papermill, "execute_notebook",
+                        lambda *a, **k: seen.update(env=os.environ.get(widgets.STATIC_ENV)))
+    batch._execute_notebook(tmp_path / "a.ipynb", tmp_path / "b.ipynb", {}, "aalrt", 10.0)
+    assert seen["env"] == "1"
+    assert widgets.STATIC_ENV not in os.environ   # only for the kernel the call started

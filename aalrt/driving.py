@@ -32,11 +32,24 @@ F < 0 is braking, allowed up to the deceleration limit, met by the electric brak
 ``"wang_rakha"``), the rest by friction; F = 0 within the grid's force resolution is
 coasting, a = 0 is speed holding. The track (``segment.gradient_at``, ``radius_at`` with
 :func:`aalrt.resistance.curve_resistance`, ``speed_limit_at``; the run's constant gradient and
-limit without a profile) is looked up at every step: an edge's track force is its mean over
-the edge, and its speeds stay below the lowest limit on its span. Tunnel resistance is not
-modelled here. Each edge's energy and time are exact for its
-constant-force motion, so the DP is the exact optimum over all trajectories made of such
-edges (``tests/test_driving.py`` checks it against brute force).
+limit without a profile) is cut into sections of constant track at every breakpoint
+(gradient, curvature piece -- a clothoid in pieces of at most 50 m at its mean curve force --,
+tunnel, speed limit: :mod:`aalrt._driving_track`); the distance grid is uniform within each
+section with a node on every breakpoint, and no edge leaves its section, so every edge is
+costed on the track as it is along it (a wheel force that changes sign at a crest falls on
+two edges, traction and braking each at its own efficiency). Tunnel resistance
+(:func:`aalrt.resistance.tunnel_resistance`) is part of the running resistance inside a
+tunnel. Each edge's energy and time are integrated in sub-steps of at most ``DV_SUB`` (1 m/s)
+of speed, placed half by distance and half by time, and in ``N_LOW`` (24) equal-speed
+sub-steps below 3 m/s (where the electric brake fades and the regenerated power falls
+through the no-load loss and the auxiliaries' draw); the limit curves are built from pieces
+of at most 0.5 m/s that stay within the limits all along each piece. Every result carries
+the path re-costed by a fine integration (:meth:`DrivingResult.recost`, 0.1 m, the track
+looked up at each step) beside the DP's own sum (``options["dp_net_energy_J"]``,
+``summary()["recost_diff_pct"]``): within 0.05 % of the traction energy on constant, stepped
+and smooth profiles (``tests/test_driving_exact.py``). The DP is the exact optimum over
+all trajectories made of such edges (``tests/test_driving.py`` checks it against brute
+force).
 
 Why edges of several steps: with ds = 1 m and dv = 0.05 m/s, one speed step per distance step
 at 19 m/s is an acceleration of v dv / ds = 0.97 m/s^2; coasting (0.02-0.03 m/s^2) and the
@@ -96,9 +109,21 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ._driving_track import (
+    TrackPieces,
+    fine_recost,
+    span_extremes,
+    split_on_track,
+    track_pieces,
+)
 from .blending import electric_brake_limit, regen_power, split_regen
 from .line import Segment
-from .resistance import curve_resistance, grade_resistance, running_resistance
+from .resistance import (
+    curve_resistance,
+    grade_resistance,
+    running_resistance,
+    tunnel_resistance,
+)
 from .traction import tractive_effort
 from .vehicle import Vehicle
 
@@ -133,15 +158,20 @@ at the edge's mean speed alone would let the train exceed its power limits at th
 fast end (by 15 % over a 20 m braking edge from 19 m/s)."""
 
 
-def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity):
+def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,
+                  tunnel_fraction=0.0, check=True):
     """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`)."""
     m = vehicle.effective_mass_kg
     vsum = v_a + v_b
     vm = 0.5 * vsum
+    empty = np.asarray(d) <= 0  # a zero-length sub-step (the low-speed split): no effect
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = np.where(vsum > 0, 2 * d / np.where(vsum > 0, vsum, 1.0), np.inf)
-    a = (v_b**2 - v_a**2) / (2 * d)
+        dt = np.where(empty, 0.0, dt)
+        a = np.where(empty, 0.0, (v_b**2 - v_a**2) / (2 * np.where(empty, 1.0, d)))
     r_b = running_resistance(vm, vehicle)
+    if vehicle.tunnel_factor != 1.0 and np.any(tunnel_fraction):
+        r_b = r_b + tunnel_resistance(vm, vehicle) * np.asarray(tunnel_fraction, dtype=float)
     force = m * a + r_b + track_force_N
     trac = np.maximum(force, 0.0)
     brake = np.maximum(-force, 0.0)
@@ -158,6 +188,8 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
     f_f = brake - f_e
     if vehicle.friction_force_N is not None:
         ok &= f_f <= vehicle.friction_force_N * (1 + _TOL)
+    if not check:  # re-costing a given motion: every step counts, feasible or not
+        ok = np.isfinite(dt)
     p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), vehicle)
     dtt = np.where(ok, dt, 0.0)
     aux, line, used_line = split_regen(np.where(ok, p_el, 0.0), vehicle, receptivity)
@@ -168,6 +200,70 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
                 to_line=line * dtt, used=(aux + used_line) * dtt)
 
 
+def _sub_fractions(v_a, v_b, n_sub):
+    """Distance fractions [0 .. 1] of the bounds of an edge's ``n_sub`` sub-steps.
+
+    The mean of equal-distance and equal-speed (equal-time at constant acceleration) bounds:
+    equal distances alone put most of the time of a stop into its last sub-step (v ~ sqrt(s)
+    near standstill), where the electric brake fades and the auxiliaries' share is taken,
+    equal speeds alone put a near-constant-speed edge into one sub-step."""
+    if n_sub == 1:
+        return [0.0, 1.0]
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    den = v_b**2 - v_a**2
+    flat = np.abs(den) <= 1e-12 * np.maximum(v_a**2 + v_b**2, 1e-30)
+    out = []
+    for q in range(n_sub + 1):
+        x = q / n_sub
+        vq = v_a + (v_b - v_a) * x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = np.where(flat, x, (vq**2 - v_a**2) / np.where(flat, 1.0, den))
+        out.append(0.5 * x + 0.5 * g if q not in (0, n_sub) else np.full(np.shape(den), x))
+    return out
+
+
+V_LOW = 3.0
+"""Below this speed an edge is integrated in :data:`N_LOW` equal speed (equal time)
+sub-steps: there the electric brake fades out, and the regenerated power falls through the
+no-load loss and the auxiliaries' draw within a few tenths of a m/s (on a stop, the last
+second's 40 kW of auxiliary supply at stake). [m/s]"""
+N_LOW = 24
+
+
+def _low_fractions(v_a, v_b, n_sub):
+    """Sub-step bounds (distance fractions) of edges reaching below :data:`V_LOW`: ``n_sub``
+    hybrid sub-steps (:func:`_sub_fractions`) above it, :data:`N_LOW` of equal speed below,
+    zero-length where a part is absent (``n_sub + N_LOW`` sub-steps in all)."""
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    den = v_b**2 - v_a**2
+    flat = np.abs(den) <= 1e-12 * np.maximum(v_a**2 + v_b**2, 1e-30)
+    lo, hi = np.minimum(v_a, v_b), np.maximum(v_a, v_b)
+    vc = np.clip(V_LOW, lo, hi)  # the split speed (an end where the edge is on one side)
+
+    def g(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(flat, 0.0, (x**2 - v_a**2) / np.where(flat, 1.0, den))
+
+    fc = np.where(flat, np.where(lo < V_LOW, 0.0, 1.0), g(vc))
+    up = v_b >= v_a
+    # accelerating: low part first [0, fc], then the high part [fc, 1]; slowing: reverse
+    low_a, low_b = np.where(up, 0.0, fc), np.where(up, fc, 1.0)
+    high_a, high_b = np.where(up, fc, 0.0), np.where(up, 1.0, fc)
+    v_la, v_lb = np.where(up, v_a, vc), np.where(up, vc, v_b)
+    low = []
+    for q in range(N_LOW + 1):
+        x = q / N_LOW
+        vq = v_la + (v_lb - v_la) * x
+        f = np.where(flat, low_a + (low_b - low_a) * x, g(vq))
+        low.append(np.clip(f, low_a, low_b) if 0 < q < N_LOW else (low_a if q == 0 else low_b))
+    vh_a, vh_b = np.where(up, vc, v_a), np.where(up, v_b, vc)
+    hf = _sub_fractions(vh_a, vh_b, n_sub)
+    high = [high_a + (high_b - high_a) * np.asarray(f) for f in hf]
+    # along the edge: accelerating, the low part then the high one; slowing, the reverse
+    acc, dec = low + high[1:], high + low[1:]
+    return [np.where(up, x, y) for x, y in zip(acc, dec, strict=True)]
+
+
 def _sub_speeds(v_a, v_b, n_sub):
     """Speeds at the ends of ``n_sub`` equal-distance sub-steps of constant acceleration."""
     f = np.linspace(0.0, 1.0, n_sub + 1)
@@ -176,7 +272,8 @@ def _sub_speeds(v_a, v_b, n_sub):
 
 
 def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_N,
-                receptivity: float = 1.0, n_sub: int = N_SUB) -> dict:
+                receptivity: float = 1.0, n_sub: int = N_SUB, *, tunnel_fraction=0.0,
+                check: bool = True, dv_sub: float | None = None) -> dict:
     """Forces, energies and feasibility of moving from ``v_a`` to ``v_b`` over ``length_m``.
 
     Constant acceleration a = (v_b^2 - v_a^2) / (2 d), integrated over ``n_sub`` equal
@@ -198,6 +295,16 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
         Share of the regenerated surplus (after the auxiliaries) the line uses. [-]
     n_sub : int
         Sub-steps (:data:`N_SUB`). [-]
+    tunnel_fraction : numeric
+        Share of the edge inside a tunnel, 0 or 1 on a piece of constant track
+        (:func:`aalrt.resistance.tunnel_resistance` at each sub-step's mean speed). [-]
+    dv_sub : float, optional
+        Largest speed change of a sub-step: an edge changing speed by more gets
+        ceil(|v_b - v_a| / dv_sub) sub-steps (the electric brake's power limit and the
+        regenerated power bend with speed). [m/s]
+    check : bool
+        False: cost the motion as given, whether or not it respects the limits (``ok`` is
+        then only False where the motion never moves). [-]
 
     Returns
     -------
@@ -211,12 +318,46 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
     """
     v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
     d = np.asarray(length_m, dtype=float)
-    speeds = _sub_speeds(v_a, v_b, n_sub)
-    h = d / n_sub
+    if dv_sub is not None and np.ndim(v_a) + np.ndim(v_b) > 0:
+        v_a, v_b = np.broadcast_arrays(v_a, v_b)
+        shape = v_a.shape
+        n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / dv_sub - 1e-9), n_sub).astype(np.int64)
+        # rounded up to n_sub x a power of 2: a few batches (numpy's per-call overhead)
+        n_e = (n_sub * 2 ** np.ceil(np.log2(n_e / n_sub) - 1e-9)).astype(np.int64)
+        groups = np.unique(n_e)
+        if len(groups) > 1:
+            args = [np.broadcast_to(np.asarray(x, dtype=float), shape)
+                    for x in (d, gradient_deg, track_force_N, tunnel_fraction)]
+            out = None
+            for n in groups.tolist():
+                sel = n_e == n
+                e = edge_energy(vehicle, v_a[sel], v_b[sel], args[0][sel], args[1][sel],
+                                args[2][sel], receptivity, n, tunnel_fraction=args[3][sel],
+                                check=check, dv_sub=None)
+                if out is None:
+                    out = {k: np.zeros(shape, dtype=val.dtype) for k, val in e.items()}
+                for k, val in e.items():
+                    out[k][sel] = val
+            return out
+        n_sub = int(groups[0]) if groups.size else n_sub
+    elif dv_sub is not None:
+        n_e = max(int(math.ceil(abs(float(v_b) - float(v_a)) / dv_sub - 1e-9)), n_sub)
+        n_sub = int(n_sub * 2 ** math.ceil(math.log2(n_e / n_sub) - 1e-9))
+    if n_sub > 1 and np.any(np.minimum(v_a, v_b) < V_LOW):
+        frac = _low_fractions(v_a, v_b, n_sub)
+        n_sub = len(frac) - 1
+    else:
+        frac = _sub_fractions(v_a, v_b, n_sub)
+    v2a, v2b = v_a**2, v_b**2
+    speeds = [np.sqrt(np.maximum(v2a + (v2b - v2a) * f, 0.0)) for f in frac]
     out = None
+    forces = ("force", "electric_force", "friction_force")
     for q in range(n_sub):
-        e = _uniform_step(vehicle, speeds[q], speeds[q + 1], h, gradient_deg, track_force_N,
-                          receptivity)
+        w = frac[q + 1] - frac[q]
+        e = _uniform_step(vehicle, speeds[q], speeds[q + 1], d * w,
+                          gradient_deg, track_force_N, receptivity, tunnel_fraction, check)
+        for key in forces:  # distance-weighted means over the sub-steps
+            e[key] = e[key] * w
         if out is None:
             out = e
         else:
@@ -224,8 +365,6 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
             for key, val in e.items():
                 if key != "ok":
                     out[key] = out[key] + val
-    for key in ("force", "electric_force", "friction_force"):
-        out[key] = out[key] / n_sub
     out["accel"] = (v_b**2 - v_a**2) / (2 * d)
     out["v_mean"] = 0.5 * (v_a + v_b)
     out["supply"] = out["traction_work"] / vehicle.transfer_efficiency
@@ -339,8 +478,33 @@ class DrivingResult:
         dke = 0.5 * m * (float(st.v_end.iloc[-1]) ** 2 - float(st.v_start.iloc[0]) ** 2)
         return float(led.traction_work_J - led.drop("traction_work_J").sum() - dke)
 
+    def recost(self, step_m: float = 0.1) -> dict:
+        """The path re-costed by a fine integration of its motion, the track looked up every
+        ``step_m`` (:func:`aalrt._driving_track.fine_recost`): the check of the DP's own
+        costing. Cached for the default step. Returns net, traction and regenerated energy
+        [J] and time [s]."""
+        if step_m == 0.1 and getattr(self, "_recost", None) is not None:
+            return self._recost
+        out = fine_recost(self, step_m)
+        if step_m == 0.1:
+            self._recost = out
+        return out
+
+    @property
+    def recost_net_energy_J(self) -> float:
+        """Net energy of the path re-costed every 0.1 m (:meth:`recost`). [J]"""
+        return self.recost()["net_energy_J"]
+
     def summary(self) -> dict:
+        """One row: the run, the driving, its energies [MJ], and the check of the DP's
+        costing: ``dp_net_MJ`` (the sum the DP minimised over its edge tables),
+        ``recost_net_MJ`` (the path re-costed every 0.1 m) and ``recost_diff_pct`` (their
+        difference, % of the traction supply energy); ``time_short_s`` (target minus time
+        where a target was given: > 0 early, < 0 late)."""
         seg = self.segment
+        rc = self.recost()
+        dp_net = self.options.get("dp_net_energy_J", self.net_energy_J)
+        scale = max(abs(self.traction_energy_J), 1.0)
         return dict(run=seg.label, direction=seg.direction, gradient_deg=seg.gradient_deg,
                     length_m=seg.length_m, braking=self.method, v_peak_m_s=self.v_peak,
                     time_s=self.time_s, braking_time_s=self.braking_time_s,
@@ -349,7 +513,10 @@ class DrivingResult:
                     regen_MJ=self.regen_energy_J / 1e6, used_MJ=self.regen_used_J / 1e6,
                     net_MJ=self.net_energy_J / 1e6, receptivity=self.receptivity,
                     regen_model=self.vehicle.regen_model,
-                    gap_bound_kJ=self.options.get("duality_gap_bound_J", 0.0) / 1e3)
+                    gap_bound_kJ=self.options.get("duality_gap_bound_J", 0.0) / 1e3,
+                    dp_net_MJ=dp_net / 1e6, recost_net_MJ=rc["net_energy_J"] / 1e6,
+                    recost_diff_pct=100 * (rc["net_energy_J"] - dp_net) / scale,
+                    time_short_s=self.options.get("time_short_s"))
 
     def __repr__(self) -> str:
         return (f"DrivingResult({self.method!r}, {self.segment.label}, time={self.time_s:.1f} s, "
@@ -397,9 +564,30 @@ class _Graph:
     def __init__(self, vehicle, segment, ds, dv, receptivity, max_span):
         L = float(segment.length_m)
         self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
-        self.N = N = max(int(math.ceil(L / ds - 1e-9)), 1)
-        self.ds = L / N
-        self.s = np.linspace(0.0, L, N + 1)
+        # the distance grid: uniform within each section of constant track (gradient,
+        # curvature piece, tunnel, speed limit), with a node on every breakpoint, so that
+        # no edge crosses a change of the track and each is costed exactly
+        tp = self.track = track_pieces(segment, vehicle)
+        prof = getattr(segment, "profile", None)
+        bps = np.r_[tp.start, L]
+        if prof is not None:
+            bps = np.r_[bps, prof.speed_limit[:, 0]]
+        bps = np.unique(np.clip(bps, 0.0, L))
+        bps = bps[np.r_[True, np.diff(bps) > 1e-6]]
+        bps[-1] = L
+        if len(bps) < 2:
+            bps = np.array([0.0, L])
+        n_cells = np.maximum(np.ceil(np.diff(bps) / ds - 1e-9), 1).astype(np.int64)
+        nodes = [np.array([0.0])]
+        for a_, b_, n_ in zip(bps[:-1], bps[1:], n_cells, strict=True):
+            nodes.append(np.linspace(a_, b_, n_ + 1)[1:])
+        self.s = np.concatenate(nodes)
+        self.N = N = len(self.s) - 1
+        self.ds = L / N  # the mean step (the grid's nominal resolution)
+        self.section = np.repeat(np.arange(len(n_cells)), n_cells)  # of each stage
+        ends = np.cumsum(n_cells)
+        self.remaining = ends[self.section] - np.arange(N)  # cells to the section's end
+        self.section_ds = np.diff(bps) / n_cells
         mid = 0.5 * (self.s[:-1] + self.s[1:])
         grad_mid, lim_mid, rad_mid = _track(segment, mid)
         _, lim_node, _ = _track(segment, self.s)
@@ -457,11 +645,11 @@ class _Graph:
             j_idx = jj[jj + d_ < J]
             if j_idx.size:
                 _, dists = _traction_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                           tf_min)
+                                           tf_min, coarse=True)
                 add(j_idx, np.sum(dists, axis=0), d_)
                 if vehicle.regen_model != "wang_rakha" and tf_min < 0:  # gaining speed
                     _, ed = _brake_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                         tf_min)  # under the full electric brake
+                                         tf_min, coarse=True)  # under the full electric brake
                     add(j_idx, np.sum(ed, axis=0), d_)
             j_idx = jj[jj - d_ >= 0]
             if j_idx.size:
@@ -469,16 +657,17 @@ class _Graph:
                 add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
                 if vehicle.regen_model != "wang_rakha":
                     for tf_ in {tf_min, tf_max}:
-                        _, ed = _brake_curve(vehicle, va_, vb_, g_brk, tf_)
+                        _, ed = _brake_curve(vehicle, va_, vb_, g_brk, tf_, coarse=True)
                         add(j_idx, np.sum(ed, axis=0), -d_)
 
         slow = _spans(max_span, 12)
+        ds_reach = float(np.max(self.section_ds))
         edges = []
         for j in range(J):
             va = self.v[j]
             # (a) every speed step within reach over one distance step
-            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * self.ds) / dv)), J - 1) - j
-            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * self.ds, 0.0)) / dv))
+            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * ds_reach) / dv)), J - 1) - j
+            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * ds_reach, 0.0)) / dv))
             row = [(1, d) for d in range(-max(lo, 0), max(hi, 0) + 1)]
             for k in slow:  # (d) one speed step over k distance steps: the slow rates
                 row += [(k, d) for d in (1, -1) if 0 <= j + d < J]
@@ -507,48 +696,35 @@ class _Graph:
         self.kmax = int(K.max())
         self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
 
-        # ---- track over each edge span: mean track force and gradient, per start node
-        pad = self.kmax
-        tf = np.r_[self.track_force_mid, np.full(pad, self.track_force_mid[-1])]
-        gr = np.r_[grad_mid, np.full(pad, grad_mid[-1])]
-        ctf, cgr = np.r_[0.0, np.cumsum(tf)], np.r_[0.0, np.cumsum(gr)]
-        ks = np.arange(1, self.kmax + 1)
-        i = np.arange(N)[:, None]
-        span_tf = (ctf[i + ks] - ctf[i]) / ks  # (N, kmax)
-        span_gr = (cgr[i + ks] - cgr[i]) / ks
-        # the lowest speed limit over each edge's span (its nodes, and the steps between)
-        lim_pad = np.r_[np.minimum(lim, self.v_top), np.full(pad, self.v_top)]
-        span_lim = np.empty((N, self.kmax))
-        run_min = lim_pad[:N].copy()
-        for k in range(1, self.kmax + 1):
-            run_min = np.minimum(run_min, lim_pad[k:k + N])
-            span_lim[:, k - 1] = run_min
-        key = np.round(np.c_[span_tf, span_gr * 1e3, span_lim], 6)
-        if np.all(key == key[0]):  # a constant track (the rows of Table A.1): one table
-            uniq, self.row_of_stage = key[:1], np.zeros(N, dtype=np.int64)
-        else:
-            uniq, self.row_of_stage = np.unique(key, axis=0, return_inverse=True)
-            self.row_of_stage = self.row_of_stage.ravel()
-        self.tables = []  # per unique track row: (cost [J], time [s]) of shape (J, E)
+        # ---- cost tables: one per distinct section (its step, track and none crossing it)
         va = np.broadcast_to(self.v[:, None], (J, E))
         vb = self.v[np.clip(np.arange(J)[:, None] + D, 0, J - 1)]
-        d = K * self.ds
-        for u in range(uniq.shape[0]):
-            kx = self.kmax
-            tf_u, gr_u = uniq[u, :kx], uniq[u, kx:2 * kx] / 1e3
-            lim_u = uniq[u, 2 * kx:]
-            # an edge stays below the lowest limit on its span (its speed lies between its ends)
-            under = np.maximum(va, vb) <= lim_u[K - 1] + 1e-6
-            sel = np.flatnonzero(valid & under)  # cost only the valid edges
-            parts = _edge_tables(vehicle, va.ravel()[sel], vb.ravel()[sel], d.ravel()[sel],
-                                 gr_u[K - 1].ravel()[sel], tf_u[K - 1].ravel()[sel],
-                                 receptivity, np.ones(sel.size, dtype=bool))
-            table = []
-            for c_, t_ in parts:
-                cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
-                cf[sel], tf_full[sel] = c_, t_
-                table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
-            self.tables.append(table)
+        sel = np.flatnonzero(valid)
+        keys, self.tables = {}, []
+        sec_row = np.empty(len(n_cells), dtype=np.int64)
+        for q in range(len(n_cells)):
+            p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
+            key = (round(float(self.section_ds[q]), 9), round(float(tp.force[p0]), 6),
+                   round(float(tp.gradient[p0]), 9), float(tp.tunnel[p0]))
+            if key not in keys:
+                keys[key] = len(self.tables)
+                d = (K * self.section_ds[q]).ravel()[sel]
+                parts = _edge_tables_on_track(vehicle, tp, np.full(sel.size, tp.start[p0]),
+                                              va.ravel()[sel], vb.ravel()[sel], d,
+                                              receptivity, pieces=p0)
+                table = []
+                for c_, t_ in parts:
+                    cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
+                    cf[sel], tf_full[sel] = c_, t_
+                    table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
+                self.tables.append(table)
+            sec_row[q] = keys[key]
+        self.row_of_stage = sec_row[self.section]
+        # edges that would leave their section (near its end): masked in every pass
+        self.cut = {}  # remaining cells r < kmax -> per block, K > r
+        for r_ in np.unique(self.remaining[self.remaining < self.kmax]).tolist():
+            self.cut[r_] = [np.ascontiguousarray(K[a_:b_, :w] > r_)
+                            for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
         self.kept = None  # the tables of a pass solved with keep=True (deviations)
 
     def solve(self, lam, w_energy=1.0, keep=False):
@@ -574,10 +750,14 @@ class _Graph:
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
                            [np.ascontiguousarray(t[a:b, :w]) for t in W],
                            np.arange(b - a) * w))
+        rem, cut = self.remaining, self.cut
         for i in range(N - 1, -1, -1):
             base = i * J
-            for a, b, off, Wb, flat in blocks:
+            masks = cut.get(int(rem[i]))
+            for q, (a, b, off, Wb, flat) in enumerate(blocks):
                 cand = Wb[rows[i]] + V[base + off]
+                if masks is not None:
+                    cand[masks[q]] = np.inf
                 arg = cand.argmin(axis=1)
                 V[base + a:base + b] = cand.ravel()[flat + arg]
                 choice[i, a:b] = arg
@@ -643,7 +823,8 @@ class _Graph:
                 nxt = np.minimum((In[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
                 lag = F[:, None] + Wst[r, Jn, :] + V[nxt]
                 tim = tp[:, None] + Tst[r, Jn, :] + tpol[nxt]
-                ok = self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                ok = (self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                      & (Kn <= self.remaining[In][:, None]))
                 if not ok.any():
                     break
                 cost = np.full(lag.shape, np.inf)
@@ -666,37 +847,14 @@ class _Graph:
         return path, best[1]
 
     def evaluate(self, path):
-        """Exact energies and regimes of a path (the track looked up again along it)."""
+        """Energies and regimes of a path, piece by piece along the track (the same costing
+        as the tables: :func:`_edge_tables_on_track`)."""
         p = np.asarray(path, dtype=np.int64)
-        i, j, k, d, fast = p.T
-        s_a, s_b = self.s[i], self.s[i + k]
-        ctf = np.r_[0.0, np.cumsum(self.track_force_mid)]
-        cgr = np.r_[0.0, np.cumsum(self.grad_mid)]
-        tf = (ctf[i + k] - ctf[i]) / k
-        gr = (cgr[i + k] - cgr[i]) / k
-        v_a, v_b = self.v[j], self.v[j + d]
-        pieces, _ = _edge_pieces(self.vehicle, v_a, v_b, s_b - s_a, gr, tf, fast)
-        n_edges = len(i)
-        cols = []
-        for n, (sa, sb, va, vb, n_sub) in enumerate(pieces):
-            cols.append((np.arange(n_edges), np.full(n_edges, n), s_a + sa, s_a + sb, va, vb,
-                         gr, tf, np.full(n_edges, n_sub)))
-        cat = [np.concatenate([c[q] for c in cols]) for q in range(9)]
-        order = np.lexsort((cat[1], cat[0]))  # by edge, then piece
-        o = order[(cat[3] - cat[2])[order] > 1e-9]
-        sa, sb, va, vb, gg, tt, ns = (x[o] for x in cat[2:])
-        parts = {}
-        for n_sub in np.unique(ns):
-            sel = ns == n_sub
-            parts[int(n_sub)] = (sel, edge_energy(self.vehicle, va[sel], vb[sel],
-                                                  sb[sel] - sa[sel], gg[sel], tt[sel],
-                                                  self.receptivity, n_sub=int(n_sub)))
-        e = {}
-        for key in next(iter(parts.values()))[1]:
-            arr = np.zeros(len(sa), dtype=bool if key == "ok" else float)
-            for sel, ep in parts.values():
-                arr[sel] = ep[key]
-            e[key] = arr
+        i, j, k, d, mode = p.T
+        s_a = self.s[i]
+        e, sa, sb, va, vb = _cost_on_track(self.vehicle, self.track, s_a, self.v[j],
+                                           self.v[j + d], self.s[i + k] - s_a, mode,
+                                           self.receptivity, parts=True)
         return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv)
 
     def totals(self, path):
@@ -711,50 +869,78 @@ class _Graph:
         return t, c
 
 
-def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
-    """Full traction from v_a up to v_b: sub-step speeds, rates and distances.
+DV_CURVE = 0.5
+"""Speed step of the pieces of a limit curve (:func:`_traction_curve`, :func:`_brake_curve`).
+[m/s]"""
 
-    ``N_SUB`` sub-steps of equal v^2 increment, each at the full rate of its mean speed,
-    a_q = min(accel_limit, (F_T - R_b - R_track) / M_ef) (the tractive-effort curve followed,
-    not a constant rate). Returns (speeds, distances); a distance is inf where a_q <= 0.
+
+def _curve_speeds(v_a, v_b, coarse=False):
+    """Equal speed steps of at most :data:`DV_CURVE` (at least ``N_SUB``) from v_a to v_b
+    (``coarse``: ``N_SUB`` steps, for the edge set's spans only)."""
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    if coarse:
+        return [v_a + (v_b - v_a) * (q / N_SUB) for q in range(N_SUB + 1)]
+    # per edge: its own number of pieces (the same whatever the batch), padded with
+    # zero-length pieces at v_b up to the batch's largest
+    n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / DV_CURVE - 1e-9), N_SUB)
+    n = int(np.max(n_e)) if np.size(n_e) else N_SUB
+    return [np.where(q >= n_e, v_b, v_a + (v_b - v_a) * (q / n_e)) for q in range(n + 1)]
+
+
+def _lowest(fun, u, w):
+    """The lowest of fun at u, w and their mean (a piece's bound on a limit)."""
+    return np.minimum(np.minimum(fun(u), fun(w)), fun(0.5 * (u + w)))
+
+
+def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
+    """Full traction from v_a up to v_b: piece speeds and distances.
+
+    Pieces of equal speed steps (:func:`_curve_speeds`), each at constant acceleration
+    a_q = min(accel_limit, lowest (F_T - R_b - R_track) / M_ef over the piece) (its ends and
+    mean speed): the tractive-effort curve followed, never exceeded inside a piece. Returns
+    (speeds, distances); a distance is inf where a_q <= 0.
     """
     m = vehicle.effective_mass_kg
-    speeds = _sub_speeds(v_a, v_b, N_SUB)
+    speeds = _curve_speeds(v_a, v_b, coarse)
     dists = []
-    for q in range(N_SUB):
+    for q in range(len(speeds) - 1):
         u, w = speeds[q], speeds[q + 1]
-        vm = 0.5 * (u + w)
-        f_t = tractive_effort(vm, gradient_deg, vehicle)
-        a_q = np.minimum(vehicle.accel_limit,
-                         (f_t - running_resistance(vm, vehicle) - track_force_N) / m)
+        spare = _lowest(lambda x: tractive_effort(x, gradient_deg, vehicle)
+                        - _resistance(x, vehicle, tunnel), u, w)
+        a_q = np.minimum(vehicle.accel_limit, (spare - track_force_N) / m)
         with np.errstate(divide="ignore", invalid="ignore"):
             dists.append(np.where(a_q > 0, (w**2 - u**2) / (2 * np.where(a_q > 0, a_q, 1.0)),
-                                  np.inf))
+                                  np.where(w == u, 0.0, np.inf)))
     return speeds, dists
 
 
-def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
-    """Full electric braking from v_a down to v_b: sub-step speeds and distances.
+def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
+    """Full electric braking from v_a to v_b: piece speeds and distances.
 
-    ``N_SUB`` sub-steps of equal v^2 decrement, each at the rate of the electric brake's limit
-    at its mean speed, a_q = min(decel_limit, (F_e,max + R_b + R_track) / M_ef) with
+    Pieces of equal speed steps (:func:`_curve_speeds`), each at the constant rate
+    a_q = min(decel_limit, lowest (F_e,max + R_b + R_track) / M_ef over the piece) with
     F_e,max = :func:`aalrt.blending.electric_brake_limit` (capped at M_ef ``decel_limit``): the
-    power-limited electric brake followed, no friction. On a descent steeper than the brake
-    can hold (a_q < 0) the train gains speed under it: v_b > v_a. Returns (speeds,
-    distances); a distance is inf where a_q has the wrong sign for the change.
+    power-limited electric brake followed, no friction anywhere inside a piece. On a descent
+    steeper than the brake can hold (a_q < 0) the train gains speed under it: v_b > v_a.
+    Returns (speeds, distances); a distance is inf where a_q has the wrong sign.
     """
     m = vehicle.effective_mass_kg
-    speeds = _sub_speeds(v_a, v_b, N_SUB)
+    speeds = _curve_speeds(v_a, v_b, coarse)
     dists = []
-    for q in range(N_SUB):
+
+    def hold(x):
+        f_e = np.minimum(electric_brake_limit(x, gradient_deg, vehicle), m * vehicle.decel_limit)
+        return f_e + _resistance(x, vehicle, tunnel)
+
+    for q in range(len(speeds) - 1):
         u, w = speeds[q], speeds[q + 1]
-        vm = 0.5 * (u + w)
-        f_e = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle), m * vehicle.decel_limit)
-        a_q = np.minimum(vehicle.decel_limit,
-                         (f_e + running_resistance(vm, vehicle) + track_force_N) / m)
+        # the brake needed, M_ef a_q - R_b(v) - R_track, stays within F_e,max(v) all along
+        # the piece (slowing, or gaining speed with a_q < 0) where a_q takes the lowest
+        # F_e,max + R_b over it
+        a_q = np.minimum(vehicle.decel_limit, (_lowest(hold, u, w) + track_force_N) / m)
         with np.errstate(divide="ignore", invalid="ignore"):
             x = (u**2 - w**2) / (2 * np.where(a_q != 0, a_q, 1.0))
-        dists.append(np.where((a_q != 0) & (x > 0), x, np.inf))
+        dists.append(np.where((a_q != 0) & (x > 0), x, np.where(w == u, 0.0, np.inf)))
     return speeds, dists
 
 
@@ -765,7 +951,15 @@ braking at the deceleration limit); braking along the electric brake's limit (ho
 then the electric brake at its power/adhesion limit down to v_b, no friction)."""
 
 
-def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
+def _resistance(vm, vehicle, tunnel):
+    """Running resistance plus the tunnel's extra at speeds vm (tunnel: 0..1). [N]"""
+    r = running_resistance(vm, vehicle)
+    if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
+        r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
+    return r
+
+
+def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode, tunnel=0.0):
     """Pieces of edges: list of (s_start, s_end, v_start, v_end, n_sub), relative to each
     edge's start, zero-length pieces included (callers drop them).
 
@@ -783,14 +977,32 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     gr = np.broadcast_to(gradient_deg, v_a.shape).astype(float)
     tf = np.broadcast_to(track_force_N, v_a.shape).astype(float)
     up, down = v_b > v_a, v_b < v_a
-    speeds, dists = _traction_curve(vehicle, v_a, np.where(up, v_b, v_a), gr, tf)
+    tn = np.broadcast_to(tunnel, v_a.shape).astype(float)
+    def on(subset, curve, v_to):
+        """A limit curve on the edges of ``subset`` only (speeds and distances per piece,
+        full-size: v_a and inf elsewhere)."""
+        idx = np.flatnonzero(subset)
+        if not idx.size:
+            return [v_a, v_a], [np.full(v_a.shape, np.inf)]
+        sp, di = curve(vehicle, v_a[idx], v_to[idx], gr[idx], tf[idx], tn[idx])
+        speeds, dists = [], []
+        for x in sp:
+            full = v_a.copy()
+            full[idx] = x
+            speeds.append(full)
+        for x in di:
+            full = np.full(v_a.shape, np.inf)
+            full[idx] = x
+            dists.append(full)
+        return speeds, dists
+
+    speeds, dists = on(up & (mode == 1), _traction_curve, v_b)
     d_up = np.sum(dists, axis=0)
     d_dn = (v_a**2 - v_b**2) / (2 * vehicle.decel_limit)
     el = (mode == 2) & (up | down)
-    if vehicle.regen_model == "wang_rakha" or not np.any(el):
-        e_speeds, e_dists = _sub_speeds(v_a, v_a, N_SUB), [np.full(v_a.shape, np.inf)] * N_SUB
-    else:
-        e_speeds, e_dists = _brake_curve(vehicle, v_a, v_b, gr, tf)
+    if vehicle.regen_model == "wang_rakha":
+        el = np.zeros_like(el)
+    e_speeds, e_dists = on(el, _brake_curve, v_b)
     d_el = np.sum(e_dists, axis=0)
     d_lim = np.where(up & (mode == 1), d_up,
                      np.where(down & (mode == 1), d_dn, np.where(el, d_el, np.inf)))
@@ -812,7 +1024,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     # accelerating: the traction curve, then hold v_b
     tr_up = use & up & (mode == 1)
     pos = zero.copy()
-    for q in range(N_SUB):
+    for q in range(len(dists)):
         length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
         pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
         pos = pos + length
@@ -821,44 +1033,122 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     # under the brake on a descent)
     el_any = el_dn | el_up
     pos = hold_end.copy()
-    for q in range(N_SUB):
+    for q in range(len(e_dists)):
         length = np.where(el_any, np.where(np.isfinite(e_dists[q]), e_dists[q], 0.0), 0.0)
-        end = np.where(el_dn & (q == N_SUB - 1), d, pos + length)  # close on the node
+        end = np.where(el_dn & (q == len(e_dists) - 1), d, pos + length)  # close on the node
         pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
         pos = end
     pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, 1))
     return pieces, ok
 
 
-def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid):
-    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` (inf where
-    infeasible): a list of three (cost [J], time [s]) pairs."""
-    va, vb, d = (np.asarray(x, dtype=float) for x in (va, vb, d))
-    gr = np.broadcast_to(np.asarray(gradient_deg, dtype=float), va.shape)
-    tf = np.broadcast_to(np.asarray(track_force_N, dtype=float), va.shape)
-    e = edge_energy(vehicle, va, vb, d, gr, tf, receptivity)
-    ok = e["ok"] & valid
-    out = [(np.where(ok, e["cost"], np.inf), np.where(ok, e["dt"], np.inf))]
-    for mode in (1, 2):
-        c2, t2 = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
-        sub = np.flatnonzero(valid & (vb != va))
+DV_SUB = 1.0
+"""Largest speed change of one sub-step in the DP's costing (:func:`edge_energy`'s
+``dv_sub``): with it, edges agree with a 0.1 m integration of the same motion to < 0.01 %
+of the run's traction energy on the thesis's runs. [m/s]"""
+
+
+def _cost_on_track(vehicle, tp, s0, va, vb, d, mode, receptivity, parts=False, pieces=None):
+    """Cost of edges driven under realisation ``mode`` (:data:`REALISATIONS`, per edge),
+    each edge starting at s0 on the track ``tp`` (:class:`TrackPieces`).
+
+    The realisation's motion (:func:`_edge_pieces`; the limit curves computed with the
+    largest track force on the edge's span for full traction and the smallest for the
+    electric brake, so that the curve is within the limits all along) is split at the
+    track's breakpoints (:func:`aalrt._driving_track.split_on_track`) and each part is
+    costed by :func:`edge_energy` with its own track force, gradient and tunnel.
+    ``pieces``: the index of one piece of track that holds every edge (a constant window).
+
+    Returns (ok, cost [J], time [s]) per edge, or with ``parts`` the energies of every part
+    and its (s_start, s_end, v_start, v_end), in order along the path.
+    """
+    va, vb, d, s0 = (np.asarray(x, dtype=float) for x in (va, vb, d, s0))
+    mode = np.broadcast_to(np.asarray(mode), va.shape)
+    if pieces is not None:
+        f, g, u = tp.force[pieces], tp.gradient[pieces], tp.tunnel[pieces]
+        fmax = fmin = np.full(va.shape, f)
+        gmax = gmin = np.full(va.shape, g)
+        umax = umin = np.full(va.shape, u)
+    else:
+        fmax, gmax, umax, fmin, gmin, umin = span_extremes(tp, s0, s0 + d)
+    el = mode == 2
+    pcs, ok = _edge_pieces(vehicle, va, vb, d, np.where(el, gmin, gmax),
+                           np.where(el, fmin, fmax), mode, np.where(el, umin, umax))
+    ok = ok | (mode == 0)
+    n_e = va.size
+    cols = [[] for _ in range(7)]
+    for n, (sa, sb, xa, xb, n_sub) in enumerate(pcs):
+        has = np.flatnonzero(sb - sa > 1e-9)
+        for c, x in zip(cols, (has, np.full(has.size, n), s0[has] + sa[has], s0[has] + sb[has],
+                               xa[has], xb[has], np.full(has.size, n_sub)), strict=True):
+            c.append(x)
+    edge, piece, sa, sb, xa, xb, ns = (np.concatenate(c) for c in cols)
+    if pieces is not None:  # one piece of track: nothing to split
+        parent = np.arange(edge.size)
+        tf = np.full(edge.size, tp.force[pieces])
+        gr = np.full(edge.size, tp.gradient[pieces])
+        tn = np.full(edge.size, tp.tunnel[pieces])
+    else:
+        parent, sa, sb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, xa, xb, ns)
+    edge, piece = edge[parent], piece[parent]
+    order = np.lexsort((np.arange(edge.size), piece, edge))
+    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[order] for x in (edge, sa, sb, xa, xb, ns, tf,
+                                                              gr, tn))
+    keep = sb - sa > 1e-9
+    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[keep] for x in (edge, sa, sb, xa, xb, ns, tf,
+                                                             gr, tn))
+    e = None
+    for n_sub in np.unique(ns).tolist():
+        sel = ns == n_sub
+        ep = edge_energy(vehicle, xa[sel], xb[sel], sb[sel] - sa[sel], gr[sel], tf[sel],
+                         receptivity, n_sub=int(n_sub), tunnel_fraction=tn[sel],
+                         dv_sub=DV_SUB)
+        if e is None:
+            e = {key: np.zeros(sa.size, dtype=val.dtype) for key, val in ep.items()}
+        for key, val in ep.items():
+            e[key][sel] = val
+    if parts:
+        return e, sa, sb, xa, xb
+    bad = np.zeros(n_e, dtype=bool)
+    np.logical_or.at(bad, edge, ~e["ok"])
+    ok = ok & ~bad
+    cost, time = np.zeros(n_e), np.zeros(n_e)
+    np.add.at(cost, edge, np.where(e["ok"], e["cost"], 0.0))
+    np.add.at(time, edge, np.where(e["ok"], e["dt"], 0.0))
+    return ok, np.where(ok, cost, np.inf), np.where(ok, time, np.inf)
+
+
+def _edge_tables_on_track(vehicle, tp, s0, va, vb, d, receptivity, pieces=None):
+    """(cost [J], time [s]) of every edge under each realisation of :data:`REALISATIONS` (inf
+    where infeasible), each edge from s0 on the track ``tp``: three (cost, time) pairs."""
+    out = []
+    for mode in (0, 1, 2):
+        sub = np.arange(va.size) if mode == 0 else np.flatnonzero(vb != va)
+        c, t = np.full(va.size, np.inf), np.full(va.size, np.inf)
         if sub.size:
-            pieces, ok2 = _edge_pieces(vehicle, va[sub], vb[sub], d[sub], gr[sub], tf[sub],
-                                       mode)
-            cs, ts = np.zeros(sub.size), np.zeros(sub.size)
-            for sa, sb, xa, xb, n_sub in pieces:
-                length = sb - sa
-                has = np.flatnonzero((length > 1e-9) & ok2)
-                if not has.size:
-                    continue
-                ep = edge_energy(vehicle, xa[has], xb[has], length[has], gr[sub][has],
-                                 tf[sub][has], receptivity, n_sub=n_sub)
-                ok2[has] &= ep["ok"]
-                cs[has] += np.where(ep["ok"], ep["cost"], 0.0)
-                ts[has] += np.where(ep["ok"], ep["dt"], 0.0)
-            c2[sub] = np.where(ok2, cs, np.inf)
-            t2[sub] = np.where(ok2, ts, np.inf)
-        out.append((c2, t2))
+            _ok, c[sub], t[sub] = _cost_on_track(vehicle, tp, s0[sub], va[sub], vb[sub],
+                                                 d[sub], mode, receptivity, pieces=pieces)
+        out.append((c, t))
+    return out
+
+
+def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid):
+    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` on a
+    constant track (gradient, track force) (inf where infeasible or not ``valid``): a list
+    of three (cost [J], time [s]) pairs."""
+    va, vb, d = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (va, vb, d))
+    va, vb, d = np.broadcast_arrays(va, vb, d)
+    valid = np.broadcast_to(np.asarray(valid, dtype=bool), va.shape)
+    tp = TrackPieces(np.array([0.0]), np.array([np.inf]),
+                     np.array([float(np.mean(track_force_N))]),
+                     np.array([float(np.mean(gradient_deg))]), np.array([0.0]))
+    sel = np.flatnonzero(valid)
+    out = []
+    for c_, t_ in _edge_tables_on_track(vehicle, tp, np.zeros(sel.size), va[sel], vb[sel],
+                                        d[sel], receptivity, pieces=0):
+        c, t = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
+        c[sel], t[sel] = c_, t_
+        out.append((c, t))
     return out
 
 
@@ -986,7 +1276,9 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
     opts.update(info)
-    return _result(g, path, "optimal", r, opts)
+    res = _result(g, path, "optimal", r, opts)
+    _warn_time(res, float(running_time_s), time_tol_s)
+    return res
 
 
 def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivity: float = 1.0,
@@ -1021,6 +1313,7 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
                     time_penalty=None, **info)
         out.append(_result(g, path, "optimal", r, opts))
+        _warn_time(out[-1], T, time_tol_s)
     return out
 
 
@@ -1060,6 +1353,38 @@ class _CoarseGuess:
         except ValueError:
             return None
         return t
+
+
+class _TooFast(ValueError):
+    """A running-time target below the grid's minimum."""
+
+
+LATE_TOL = 0.005
+"""A running-time target at most this fraction below the grid's minimum running time (the
+grid's own error on the minimum time: 0.1-0.6 % at 1-2 m) gets the grid's flat-out run, late,
+with a warning, rather than an error. [-]"""
+
+
+def _warn_time(res, T, time_tol_s):
+    """Warn where the driving misses its running-time target (early or late)."""
+    import warnings
+
+    short = res.options.get("time_short_s")
+    if short is None or T is None:
+        return
+    if short < -1e-6:
+        warnings.warn(
+            f"running_time_s={T:g} s is {-short:.2f} s below the minimum running time "
+            f"{res.time_s:.2f} s of run {res.segment.label} on the grid ds="
+            f"{res.options.get('ds_m', 0):.3g} m, dv={res.options.get('dv_m_s', 0):.3g} m/s: "
+            f"the result is that flat-out run, {-short:.2f} s late (a finer grid, or "
+            f"aalrt.driving.flat_out for the minimum off the grid)", UserWarning, stacklevel=3)
+    elif short > max(time_tol_s, 1e-3 * T) and res.options.get("lagrange_multiplier") == 0:
+        warnings.warn(
+            f"running_time_s={T:g} s is more than the least-energy driving of run "
+            f"{res.segment.label} needs: the result arrives in {res.time_s:.1f} s, "
+            f"{short:.1f} s early (more time saves no traction energy; the auxiliaries' draw "
+            f"over the wait is not in net_energy_J)", UserWarning, stacklevel=3)
 
 
 LAM_MAX = 1e8
@@ -1109,12 +1434,31 @@ class _TimeSearch:
 
     def _too_fast(self, T):
         g = self.g
-        raise ValueError(
+        raise _TooFast(
             f"running_time_s={T:g} s is below the minimum running time {self.t_fast:.2f} s "
             f"of run {g.segment.label} (flat-out driving on the grid ds={g.ds:.3g} m, "
-            f"dv={g.dv:.3g} m/s); allowed: running_time_s >= {self.t_fast:.2f}")
+            f"dv={g.dv:.3g} m/s, more than {100 * LATE_TOL:g} % below it); allowed: "
+            f"running_time_s >= {self.t_fast * (1 - LATE_TOL):.2f} (a target up to "
+            f"{100 * LATE_TOL:g} % below the grid's minimum gets its flat-out run, late, with "
+            f"a warning); optimal_runs(..., at_least_minimum=True) raises a target to the "
+            f"minimum; aalrt.driving.flat_out gives the minimum off the grid")
 
     def meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
+        """The cheapest path found with time <= T, and its diagnostics; a T below the grid's
+        minimum running time by at most :data:`LATE_TOL` of it gets the minimum-time path
+        (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum."""
+        try:
+            path, info = self._meet(T, time_tol_s, gap_tol, max_passes, deviate)
+        except _TooFast:
+            if not (T >= self.t_fast * (1 - LATE_TOL)):
+                raise
+            path = self.fast[2]
+            info = dict(lagrange_multiplier=LAM_MAX, duality_gap_bound_J=0.0, passes=0,
+                        min_time_s=self.fast[0])
+        info["time_short_s"] = T - self.g.totals(path)[0]
+        return path, info
+
+    def _meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
         g = self.g
         if not (T > 0 and math.isfinite(T)):
             raise ValueError(f"running_time_s must be a finite time > 0 [s], got {T!r}")
@@ -1225,6 +1569,8 @@ class _TimeSearch:
 
 def _result(g, path, method, receptivity, opts):
     _, steps = g.evaluate(path)
+    opts = dict(opts)
+    opts["dp_time_s"], opts["dp_net_energy_J"] = g.totals(path)
     return DrivingResult(g.segment, g.vehicle, method, steps, receptivity, opts)
 
 

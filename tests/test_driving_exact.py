@@ -1,0 +1,119 @@
+"""Exact costing of the optimal-driving DP on profiled track (issue 18, part 1) and running-time
+targets that cannot be met as asked (issue 19, part 5).
+
+Every returned path is re-costed by a fine integration of its motion (0.1 m steps, the track
+looked up at each step: :meth:`aalrt.driving.DrivingResult.recost`); the DP's own energy
+must agree within 0.05 % of the run's traction supply energy, on constant, stepped and smooth
+profiles, at receptivity 1 and 0. Before the fix the DP charged each edge the track force
+averaged over it and reported up to 1.2 % too little on the example TTOBench line.
+
+Grids are coarse (4 m / 0.2 m/s) and the solves use a time penalty (one DP pass) to keep the
+file fast; the agreement does not depend on the grid (each edge is costed exactly).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import aalrt
+from aalrt.driving import minimum_running_time, optimal_run, optimal_runs
+from aalrt.line import Profile, Segment
+
+GRID = dict(ds=4.0, dv=0.2)
+
+
+def _segment(length, grads, name):
+    """A run with gradient sections [(start [m], gradient [deg]), ...], straight, no limit."""
+    prof = Profile(float(length), np.asarray(grads, dtype=float), np.array([[0.0, np.inf]]),
+                   np.array([[0.0, 0.0, 0.0]]), np.zeros((0, 3)))
+    mean = prof.mean_gradient_deg()
+    return Segment("A", name, float(length), mean, 0, "forward", None, prof)
+
+
+def _profiles():
+    constant = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    # stepped: a crest (climb 1.5 deg, then descend 2 deg): the wheel force changes sign
+    stepped = _segment(1200.0, [[0.0, 0.0], [300.0, 1.5], [650.0, -2.0], [1000.0, 0.0]],
+                       "stepped")
+    # smooth: climb, level, descent with smooth transitions (a section every 20 m)
+    s = np.arange(0.0, 1600.0, 20.0)
+    g = 1.2 * (np.tanh((s - 300) / 80) - np.tanh((s - 800) / 80)) / 2 \
+        - 1.5 * (np.tanh((s - 1000) / 80) - np.tanh((s - 1400) / 80)) / 2
+    smooth = _segment(1600.0, np.c_[s, g], "smooth")
+    return {"constant": constant, "stepped": stepped, "smooth": smooth}
+
+
+PROFILES = _profiles()
+
+
+@pytest.mark.parametrize("receptivity", [1.0, 0.0])
+@pytest.mark.parametrize("name", list(PROFILES))
+def test_returned_path_recosted_finely_agrees(name, receptivity):
+    veh = aalrt.Vehicle.aalrt()
+    seg = PROFILES[name]
+    res = optimal_run(veh, seg, receptivity=receptivity, time_penalty=4e4, **GRID)
+    fine = res.recost()
+    scale = res.traction_energy_J
+    # the DP's own sum over its tables is what the result reports (round-off)
+    assert res.options["dp_net_energy_J"] == pytest.approx(res.net_energy_J, abs=1.0)
+    assert fine["time_s"] == pytest.approx(res.time_s, rel=1e-9)
+    assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * scale, (
+        name, receptivity, res.net_energy_J, fine["net_energy_J"])
+    s = res.summary()
+    assert abs(s["recost_diff_pct"]) <= 0.05
+    assert s["recost_net_MJ"] == pytest.approx(fine["net_energy_J"] / 1e6)
+
+
+def test_no_edge_crosses_a_change_of_the_track():
+    """The grid has a node on every breakpoint of the profile; every piece of the returned
+    path lies on one gradient."""
+    veh = aalrt.Vehicle.aalrt()
+    seg = PROFILES["stepped"]
+    res = optimal_run(veh, seg, time_penalty=4e4, **GRID)
+    st = res.steps
+    for b in (300.0, 650.0, 1000.0):
+        assert not np.any((st.s_start < b - 1e-9) & (st.s_end > b + 1e-9)), b
+
+
+def test_ledger_balances_on_a_profiled_run():
+    veh = aalrt.Vehicle.aalrt()
+    res = optimal_run(veh, PROFILES["smooth"], time_penalty=4e4, **GRID)
+    led = res.ledger()
+    assert abs(res.ledger_residual_J()) < 1e-9 * led.traction_work_J
+
+
+# ----------------------------------------------------------- issue 19 part 5
+def test_target_missed_early_says_so():
+    """More time than the least-energy driving needs: the result arrives early, with a
+    warning naming running_time_s and options['time_short_s'] > 0 (it was silent)."""
+    veh = aalrt.Vehicle.aalrt()
+    seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    with pytest.warns(UserWarning, match=r"running_time_s=1e\+06 s is more than"):
+        res = optimal_run(veh, seg, running_time_s=1e6, **GRID)
+    assert res.options["time_short_s"] == pytest.approx(1e6 - res.time_s)
+    assert res.options["time_short_s"] > 0
+
+
+def test_target_just_below_the_grid_minimum():
+    """A target a hair below the grid's minimum (as the README's 79.6 s against 79.66 s) gets
+    the flat-out run with a warning saying how late; far below: an error naming the minimum
+    and what to do."""
+    veh = aalrt.Vehicle.aalrt()
+    seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    t_min = minimum_running_time(veh, seg, **GRID)
+    T = t_min - 0.05
+    with pytest.warns(UserWarning, match=r"s late"):
+        res = optimal_run(veh, seg, running_time_s=T, **GRID)
+    assert res.time_s == pytest.approx(t_min, abs=1e-6)
+    assert res.options["time_short_s"] == pytest.approx(T - t_min, abs=1e-6)
+    with pytest.raises(ValueError, match=r"at_least_minimum=True"):
+        optimal_run(veh, seg, running_time_s=0.9 * t_min, **GRID)
+    # a target the grid meets: no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ok = optimal_runs(veh, seg, [1.05 * t_min], **GRID)[0]
+    assert math.isclose(ok.time_s, 1.05 * t_min, abs_tol=0.1) or ok.time_s <= 1.05 * t_min

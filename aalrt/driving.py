@@ -159,8 +159,12 @@ fast end (by 15 % over a 20 m braking edge from 19 m/s)."""
 
 
 def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,
-                  tunnel_fraction=0.0, check=True):
-    """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`)."""
+                  tunnel_fraction=0.0, check=True, lookups=None):
+    """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`).
+
+    ``lookups``: (running + tunnel resistance [N], tractive effort [N], electric-brake limit
+    capped at M_ef decel_limit [N]) at the steps' mean speeds, precomputed (the costing
+    lattice, :class:`_Lattice`); None: evaluated here."""
     m = vehicle.effective_mass_kg
     vsum = v_a + v_b
     vm = 0.5 * vsum
@@ -169,21 +173,26 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
         dt = np.where(vsum > 0, 2 * d / np.where(vsum > 0, vsum, 1.0), np.inf)
         dt = np.where(empty, 0.0, dt)
         a = np.where(empty, 0.0, (v_b**2 - v_a**2) / (2 * np.where(empty, 1.0, d)))
-    r_b = running_resistance(vm, vehicle)
-    if vehicle.tunnel_factor != 1.0 and np.any(tunnel_fraction):
-        r_b = r_b + tunnel_resistance(vm, vehicle) * np.asarray(tunnel_fraction, dtype=float)
+    if lookups is None:
+        r_b = running_resistance(vm, vehicle)
+        if vehicle.tunnel_factor != 1.0 and np.any(tunnel_fraction):
+            r_b = r_b + tunnel_resistance(vm, vehicle) * np.asarray(tunnel_fraction,
+                                                                    dtype=float)
+        f_t = tractive_effort(vm, gradient_deg, vehicle)
+    else:
+        r_b, f_t, f_lim = lookups
     force = m * a + r_b + track_force_N
     trac = np.maximum(force, 0.0)
     brake = np.maximum(-force, 0.0)
-    f_t = tractive_effort(vm, gradient_deg, vehicle)
     ok = np.isfinite(dt)
     ok &= (trac <= f_t * (1 + _TOL) + _TOL) & ~((force > 0) & (a > vehicle.accel_limit + _TOL))
     ok &= -a <= vehicle.decel_limit + _TOL
     if vehicle.regen_model == "wang_rakha":
         f_e = brake
     else:
-        f_lim = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle),
-                           m * vehicle.decel_limit)
+        if lookups is None:
+            f_lim = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle),
+                               m * vehicle.decel_limit)
         f_e = np.minimum(brake, f_lim)
     f_f = brake - f_e
     if vehicle.friction_force_N is not None:
@@ -496,11 +505,13 @@ class DrivingResult:
         return self.recost()["net_energy_J"]
 
     def summary(self) -> dict:
-        """One row: the run, the driving, its energies [MJ], and the check of the DP's
-        costing: ``dp_net_MJ`` (the sum the DP minimised over its edge tables),
-        ``recost_net_MJ`` (the path re-costed every 0.1 m) and ``recost_diff_pct`` (their
-        difference, % of the traction supply energy); ``time_short_s`` (target minus time
-        where a target was given: > 0 early, < 0 late)."""
+        """One row: the run, the driving, its energies [MJ], and the check of its costing:
+        ``recost_net_MJ`` (the path re-costed every 0.1 m) and ``recost_diff_pct`` (re-costed
+        minus ``net_MJ``, % of the traction supply energy); ``dp_net_MJ``, the sum the DP
+        minimised over its edge tables (equal to ``net_MJ`` but where runs of short track
+        pieces were merged, ``merged_sections`` > 0: there the DP costs its mean track and
+        the result reports the path costed on the pieces); ``time_short_s`` (target minus
+        time where a target was given: > 0 early, < 0 late)."""
         seg = self.segment
         rc = self.recost()
         dp_net = self.options.get("dp_net_energy_J", self.net_energy_J)
@@ -515,7 +526,8 @@ class DrivingResult:
                     regen_model=self.vehicle.regen_model,
                     gap_bound_kJ=self.options.get("duality_gap_bound_J", 0.0) / 1e3,
                     dp_net_MJ=dp_net / 1e6, recost_net_MJ=rc["net_energy_J"] / 1e6,
-                    recost_diff_pct=100 * (rc["net_energy_J"] - dp_net) / scale,
+                    recost_diff_pct=100 * (rc["net_energy_J"] - self.net_energy_J) / scale,
+                    merged_sections=self.options.get("merged_sections", 0),
                     time_short_s=self.options.get("time_short_s"))
 
     def __repr__(self) -> str:
@@ -524,12 +536,14 @@ class DrivingResult:
                 f"regen={self.regen_energy_J / 1e6:.3f} MJ, net={self.net_energy_J / 1e6:.3f} MJ)")
 
 
-def _steps_frame(vehicle, e, s_a, s_b, v_a, v_b, ds_res, dv_res):
-    """Table of a trajectory's edges with regimes (see :data:`REGIMES`)."""
+def _steps_frame(vehicle, e, s_a, s_b, v_a, v_b, ds_res, dv_res, edge_len=None):
+    """Table of a trajectory's edges with regimes (see :data:`REGIMES`); ``edge_len``: the
+    length of the DP edge each row belongs to (a limit curve is many rows)."""
     m = vehicle.effective_mass_kg
     d = s_b - s_a
     # force resolution: one speed step over the edge's length
-    f_res = m * np.maximum(0.5 * (v_a + v_b), dv_res) * dv_res / d
+    f_res = m * np.maximum(0.5 * (v_a + v_b), dv_res) * dv_res / (
+        d if edge_len is None else edge_len)
     force = e["force"]
     regime = np.where(force > 0, "traction", "electric").astype(object)
     regime[(e["friction_force"] > 1e-6 * m)] = "friction"
@@ -558,6 +572,43 @@ def _spans(max_span, dense):
     return sorted(set(ks))
 
 
+MERGE_STEPS = 8
+"""A run of consecutive track pieces each shorter than this many distance steps (a profile
+sampled every metre or so: a smooth hill, a vertical curve) is one section of the DP's grid,
+of at least this length, rather than a section per piece (where no edge could span more than
+one piece and the train could neither coast nor keep its speed on a coarse speed grid:
+issue 18's 305 s minimum on a 103 s hill). The DP costs such a section on its pieces' mean
+track force (full traction planned on the largest, the electric brake on the smallest, so
+the path stays within the limits on every piece); the result's energies are its path
+re-costed exactly on the pieces (:meth:`_Graph.evaluate`), the DP's own sum is
+``options["dp_net_energy_J"]``. [-]"""
+
+
+def _merge_short(bps, min_len, hard):
+    """Section bounds with runs of pieces shorter than ``min_len`` joined into sections of at
+    least ``min_len`` (never across a bound in ``hard``: the speed limits); a lone short
+    piece stays a section of its own (exact). Returns (bounds, merged flag per section)."""
+    lens = np.diff(bps)
+    out, merged = [float(bps[0])], []
+    acc = 0  # pieces in the open group of short pieces
+    for q, ln in enumerate(lens.tolist()):
+        b = float(bps[q + 1])
+        start_hard = any(abs(out[-1] - h) < 1e-9 for h in hard)
+        if ln < min_len and acc and out[-1] - bps_start < min_len and not start_hard:
+            out[-1] = b  # extend the open group
+            acc += 1
+            merged[-1] = True
+            continue
+        if ln < min_len:
+            bps_start = out[-1]
+            acc = 1
+        else:
+            acc = 0
+        out.append(b)
+        merged.append(False)
+    return np.asarray(out), np.asarray(merged, dtype=bool)
+
+
 class _Graph:
     """Distance x speed grid, edge set and cost tables of one run (internal)."""
 
@@ -577,6 +628,10 @@ class _Graph:
         bps[-1] = L
         if len(bps) < 2:
             bps = np.array([0.0, L])
+        hard = {0.0, L}
+        if prof is not None:
+            hard |= {float(x) for x in np.clip(prof.speed_limit[:, 0], 0.0, L)}
+        bps, self.merged = _merge_short(bps, MERGE_STEPS * ds, hard)
         n_cells = np.maximum(np.ceil(np.diff(bps) / ds - 1e-9), 1).astype(np.int64)
         nodes = [np.array([0.0])]
         for a_, b_, n_ in zip(bps[:-1], bps[1:], n_cells, strict=True):
@@ -641,24 +696,31 @@ class _Graph:
         # (c) the limit curves over d speed steps (a geometric set of d): full traction
         # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
+        # (the curves' distances from the costing lattice, as the tables cost them)
+        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity)
+        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity)
+                   for tf_ in {tf_min, tf_max}}
+        mv = lat_fav.mv
+
+        def curve_dist(cv, p_a, p_b, bad="B"):  # inf where the curve cannot make the change
+            lo_, hi_ = np.minimum(p_a, p_b), np.maximum(p_a, p_b)
+            return np.where(cv[bad][hi_] == cv[bad][lo_], cv["D"][hi_] - cv["D"][lo_], np.inf)
+
         for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
             j_idx = jj[jj + d_ < J]
             if j_idx.size:
-                _, dists = _traction_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                           tf_min, coarse=True)
-                add(j_idx, np.sum(dists, axis=0), d_)
-                if vehicle.regen_model != "wang_rakha" and tf_min < 0:  # gaining speed
-                    _, ed = _brake_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                         tf_min, coarse=True)  # under the full electric brake
-                    add(j_idx, np.sum(ed, axis=0), d_)
+                add(j_idx, curve_dist(lat_fav.trac, j_idx * mv, (j_idx + d_) * mv), d_)
+                if lat_fav.el is not None and tf_min < 0:  # gaining speed under the brake
+                    add(j_idx, curve_dist(lat_fav.el, j_idx * mv, (j_idx + d_) * mv,
+                                          "bad_up"), d_)
             j_idx = jj[jj - d_ >= 0]
             if j_idx.size:
                 va_, vb_ = self.v[j_idx], self.v[j_idx - d_]
                 add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
-                if vehicle.regen_model != "wang_rakha":
-                    for tf_ in {tf_min, tf_max}:
-                        _, ed = _brake_curve(vehicle, va_, vb_, g_brk, tf_, coarse=True)
-                        add(j_idx, np.sum(ed, axis=0), -d_)
+                for lb in lat_brk.values():
+                    if lb.el is not None:
+                        add(j_idx, curve_dist(lb.el, j_idx * mv, (j_idx - d_) * mv,
+                                              "bad_dn"), -d_)
 
         slow = _spans(max_span, 12)
         ds_reach = float(np.max(self.section_ds))
@@ -700,18 +762,36 @@ class _Graph:
         va = np.broadcast_to(self.v[:, None], (J, E))
         vb = self.v[np.clip(np.arange(J)[:, None] + D, 0, J - 1)]
         sel = np.flatnonzero(valid)
-        keys, self.tables = {}, []
+        keys, self.tables, self.table_track = {}, [], []
+        lattices = {}
+        ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
+        jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
         sec_row = np.empty(len(n_cells), dtype=np.int64)
         for q in range(len(n_cells)):
-            p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
-            key = (round(float(self.section_ds[q]), 9), round(float(tp.force[p0]), 6),
-                   round(float(tp.gradient[p0]), 9), float(tp.tunnel[p0]))
+            if self.merged[q]:  # a run of short pieces: the costing lattice of its mix
+                lo_ = int(tp.index(bps[q] + 1e-9))
+                hi_ = int(tp.index(bps[q + 1] - 1e-9))
+                sl = slice(lo_, hi_ + 1)
+                wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
+                f_ = tp.force[sl]
+                g_ = tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))]
+                tkey = (round(float(np.average(f_, weights=wt)), 6), round(float(g_), 9),
+                        float(np.average(tp.tunnel[sl], weights=wt)),
+                        round(float(f_.max()), 6), round(float(f_.min()), 6))
+            else:
+                p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
+                tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
+                        float(tp.tunnel[p0]))
+            key = (round(float(self.section_ds[q]), 9),) + tkey
             if key not in keys:
                 keys[key] = len(self.tables)
+                if tkey not in lattices:
+                    lattices[tkey] = _Lattice(vehicle, dv, J, tkey[1], tkey[0], tkey[2],
+                                              receptivity, *tkey[3:])
+                lat = lattices[tkey]
+                self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
-                parts = _edge_tables_on_track(vehicle, tp, np.full(sel.size, tp.start[p0]),
-                                              va.ravel()[sel], vb.ravel()[sel], d,
-                                              receptivity, pieces=p0)
+                parts = lat.tables(ja, jb, d)
                 table = []
                 for c_, t_ in parts:
                     cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
@@ -849,13 +929,30 @@ class _Graph:
     def evaluate(self, path):
         """Energies and regimes of a path, piece by piece along the track (the same costing
         as the tables: :func:`_edge_tables_on_track`)."""
-        p = np.asarray(path, dtype=np.int64)
-        i, j, k, d, mode = p.T
-        s_a = self.s[i]
-        e, sa, sb, va, vb = _cost_on_track(self.vehicle, self.track, s_a, self.v[j],
-                                           self.v[j + d], self.s[i + k] - s_a, mode,
-                                           self.receptivity, parts=True)
-        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv)
+        sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
+        for i, j, k, d, mode in path:
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            rows = lat.rows(j, j + d, k * ds_sec, mode)
+            s0 = float(self.s[i])
+            elen += [k * ds_sec] * len(rows)
+            for n, (a, b, u, x, e) in enumerate(rows):
+                sa.append(s0 + a)
+                sb.append(float(self.s[i + k]) if n == len(rows) - 1 else s0 + b)
+                va.append(u)
+                vb.append(x)
+                parts.append(e)
+                approx.append(lat.approx)
+        sa, sb, va, vb = (np.asarray(x, dtype=float) for x in (sa, sb, va, vb))
+        e = {key: np.array([p[key] for p in parts], dtype=float) for key in parts[0]}
+        approx = np.asarray(approx, dtype=bool)
+        if approx.any():  # rows in merged sections: re-costed on the pieces as they are
+            ex = _exact_rows(self.vehicle, self.track, sa[approx], sb[approx], va[approx],
+                             vb[approx], self.receptivity)
+            for key in e:
+                e[key][approx] = ex[key]
+        e["accel"] = (vb**2 - va**2) / (2 * (sb - sa))
+        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv,
+                               np.asarray(elen))
 
     def totals(self, path):
         """(time [s], cost [J]) of a path, summed from the edge tables (the numbers the DP
@@ -1048,6 +1145,26 @@ DV_SUB = 1.0
 of the run's traction energy on the thesis's runs. [m/s]"""
 
 
+def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
+    """Energies of motions (v^2 linear in s from (sa, va) to (sb, vb)) on the track ``tp``
+    as it is: each cut at the track's breakpoints (:func:`split_on_track`), every part costed
+    by :func:`edge_energy` with its own track force, gradient and tunnel (sub-steps of at
+    most :data:`DV_SUB`, :data:`N_LOW` below :data:`V_LOW`), summed per motion; forces are
+    distance means. Costs the motion as given (``check=False``)."""
+    parent, pa, pb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, va, vb,
+                                                            np.full(sa.size, N_SUB))
+    out = {key: np.zeros(sa.size) for key in _ENERGY_KEYS + ("force", "electric_force",
+                                                              "friction_force")}
+    e = edge_energy(vehicle, xa, xb, pb - pa, gr, tf, receptivity, n_sub=N_SUB,
+                    tunnel_fraction=tn, check=False, dv_sub=DV_SUB)
+    for key in _ENERGY_KEYS:
+        np.add.at(out[key], parent, e[key])
+    for key in ("force", "electric_force", "friction_force"):
+        np.add.at(out[key], parent, e[key] * (pb - pa))
+        out[key] /= np.where(sb > sa, sb - sa, 1.0)
+    return out
+
+
 def _cost_on_track(vehicle, tp, s0, va, vb, d, mode, receptivity, parts=False, pieces=None):
     """Cost of edges driven under realisation ``mode`` (:data:`REALISATIONS`, per edge),
     each edge starting at s0 on the track ``tp`` (:class:`TrackPieces`).
@@ -1132,24 +1249,337 @@ def _edge_tables_on_track(vehicle, tp, s0, va, vb, d, receptivity, pieces=None):
     return out
 
 
-def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid):
+def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid, *,
+                 dv):
     """(cost, time) of every edge under each realisation of :data:`REALISATIONS` on a
-    constant track (gradient, track force) (inf where infeasible or not ``valid``): a list
-    of three (cost [J], time [s]) pairs."""
+    constant track (gradient, track force) (inf where infeasible or not ``valid``), costed on
+    the lattice of the speed grid of step ``dv`` (:class:`_Lattice`; the speeds must be on
+    that grid): a list of three (cost [J], time [s]) pairs."""
     va, vb, d = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (va, vb, d))
     va, vb, d = np.broadcast_arrays(va, vb, d)
     valid = np.broadcast_to(np.asarray(valid, dtype=bool), va.shape)
-    tp = TrackPieces(np.array([0.0]), np.array([np.inf]),
-                     np.array([float(np.mean(track_force_N))]),
-                     np.array([float(np.mean(gradient_deg))]), np.array([0.0]))
+    ja, jb = np.rint(va / dv).astype(np.int64), np.rint(vb / dv).astype(np.int64)
+    if not (np.allclose(ja * dv, va, atol=1e-9) and np.allclose(jb * dv, vb, atol=1e-9)):
+        raise ValueError(f"speeds must lie on the grid of step dv={dv:g} m/s")
+    lat = _Lattice(vehicle, dv, int(max(ja.max(), jb.max())) + 2,
+                   float(np.mean(gradient_deg)), float(np.mean(track_force_N)), 0.0,
+                   receptivity)
     sel = np.flatnonzero(valid)
     out = []
-    for c_, t_ in _edge_tables_on_track(vehicle, tp, np.zeros(sel.size), va[sel], vb[sel],
-                                        d[sel], receptivity, pieces=0):
+    for c_, t_ in lat.tables(ja[sel], jb[sel], d[sel]):
         c, t = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
         c[sel], t[sel] = c_, t_
         out.append((c, t))
     return out
+
+
+# ----------------------------------------------------------- the costing lattice
+DV_FINE = 0.05
+"""Largest speed step of the costing lattice (:class:`_Lattice`): every edge is integrated in
+sub-steps bounded by lattice speeds, each with its forces, limits and power at the sub-step's
+mean speed. [m/s]"""
+
+DV_SUB_HIGH = 0.05
+"""Largest speed change of a constant-acceleration sub-step above :data:`V_LOW` in the
+lattice costing (below it every lattice interval is a sub-step). [m/s]"""
+
+_ENERGY_KEYS = ("dt", "traction_work", "running_work", "track_work", "electric_work",
+                "friction_work", "regen", "aux_served", "to_line", "used")
+
+
+class _Lattice:
+    """Costing of edges on one piece of constant track (gradient, track force, tunnel), in
+    sub-steps bounded by the speeds of a fine lattice (the speed grid's step ``dv`` cut into
+    ``mv`` equal parts of at most :data:`DV_FINE`).
+
+    The lattice fixes every sub-step's mean speed, so the running resistance, the tractive
+    effort and the electric brake's limit are looked up once per lattice speed; the limit
+    curves (full traction, braking at the deceleration limit, the electric brake at its
+    limit) are built from lattice pieces (one constant rate per piece, the lowest the limits
+    allow over the piece's ends and mean speed, so the curve is within the limits all along
+    it) and summed once, so that a curve from v_a to v_b costs a difference of two
+    cumulative sums. An edge at constant acceleration (realisation 0) is integrated over the
+    lattice intervals between its two speeds (a hold in one step).
+    """
+
+    def __init__(self, vehicle, dv, n_levels, gradient_deg, track_force_N, tunnel,
+                 receptivity, tf_max=None, tf_min=None):
+        self.vehicle, self.receptivity = vehicle, float(receptivity)
+        self.gradient, self.tf, self.tunnel = float(gradient_deg), float(track_force_N), float(
+            tunnel)
+        # a merged run of short pieces (:func:`_merge_short`): full traction planned on its
+        # largest track force, the electric brake on its smallest (within the limits on
+        # every piece), energies at the mean
+        self.approx = tf_max is not None
+        tf_t = self.tf if tf_max is None else float(tf_max)
+        tf_e = self.tf if tf_min is None else float(tf_min)
+        self.tf_t, self.tf_e = tf_t, tf_e
+        self.mv = mv = max(int(math.ceil(dv / DV_FINE - 1e-9)), 1)
+        self.h = dv / mv
+        P = (n_levels - 1) * mv
+        self.w = w = np.arange(P + 1) * self.h
+        # the top lattice speed exactly the top grid speed
+        w[-1] = (n_levels - 1) * dv
+        self.c = c = 0.5 * (w[:-1] + w[1:])
+        # the bounds of constant-acceleration sub-steps: every lattice speed below V_LOW,
+        # then every G-th (sub-steps of at most DV_SUB_HIGH), and the grid's speeds
+        G = max(int(math.floor(DV_SUB_HIGH / self.h + 1e-9)), 1)
+        p_low = int(math.ceil(V_LOW / self.h - 1e-9))
+        self.bounds = np.unique(np.r_[np.arange(min(p_low, P) + 1),
+                                      np.arange(p_low, P + 1, G), P]).astype(np.int64)
+        m = vehicle.effective_mass_kg
+        self.m = m
+
+        def look(x):
+            r = _resistance(x, vehicle, self.tunnel)
+            ft = np.asarray(tractive_effort(x, self.gradient, vehicle), dtype=float)
+            if vehicle.regen_model == "wang_rakha":
+                fe = np.full(x.shape, np.inf)
+            else:
+                fe = np.minimum(electric_brake_limit(x, self.gradient, vehicle),
+                                m * vehicle.decel_limit)
+            return (np.broadcast_to(np.asarray(r, dtype=float), x.shape).copy(),
+                    np.broadcast_to(ft, x.shape).copy(),
+                    np.broadcast_to(np.asarray(fe, dtype=float), x.shape).copy())
+
+        self.node = look(w)
+        self.mid = look(c)
+        # holds (a = 0) at every lattice speed, per metre
+        self.hold = self._step(w, w, np.ones(w.size), self.node)
+        if self.approx:  # feasible on the steepest and the most favourable piece too
+            self.hold["ok"] = self.hold["ok"] & self._limits_ok(w, w, np.ones(w.size),
+                                                                self.node)
+        # the limit curves, piece p between w[p] and w[p + 1]
+        dw2 = w[1:] ** 2 - w[:-1] ** 2
+        Rn, FTn, FEn = self.node
+        Rc, FTc, FEc = self.mid
+        spare = np.minimum(np.minimum(FTn[:-1] - Rn[:-1], FTn[1:] - Rn[1:]), FTc - Rc)
+        a_t = np.minimum(vehicle.accel_limit, (spare - tf_t) / m)
+        good = a_t > 0
+        d_t = np.where(good, dw2 / (2 * np.where(good, a_t, 1.0)), np.inf)
+        self.trac = self._curve(w[:-1], w[1:], d_t, ~good)
+        d_d = dw2 / (2 * vehicle.decel_limit)
+        self.dec = self._curve(w[1:], w[:-1], d_d, np.zeros(dw2.shape, dtype=bool))
+        if vehicle.regen_model != "wang_rakha":
+            hold_e = np.minimum(np.minimum(FEn[:-1] + Rn[:-1], FEn[1:] + Rn[1:]), FEc + Rc)
+            a_e = np.minimum(vehicle.decel_limit, (hold_e + tf_e) / m)
+            dn, upw = a_e > 0, a_e < 0
+            d_e = np.where(a_e != 0, dw2 / (2 * np.abs(np.where(a_e != 0, a_e, 1.0))), np.inf)
+            u_e, v_e = np.where(dn, w[1:], w[:-1]), np.where(dn, w[:-1], w[1:])
+            self.el = self._curve(u_e, v_e, d_e, a_e == 0)
+            bad = self.el["bad"]
+            self.el["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn)]
+            self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
+        else:
+            self.el = None
+
+    def _step(self, u, w, d, look, idx=None):
+        """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
+        positions ``idx`` of the lookup arrays, or the arrays as they are)."""
+        lk = look if idx is None else tuple(x[idx] for x in look)
+        return _uniform_step(self.vehicle, u, w, d, self.gradient, self.tf, self.receptivity,
+                             self.tunnel, True, lookups=lk)
+
+    def _limits_ok(self, u, w, d, look):
+        """Merged sections: the sub-steps feasible under the largest and the smallest track
+        force of the section's pieces (traction within the tractive effort, friction within
+        its limit on every piece)."""
+        veh, r_b, f_t, f_lim = self.vehicle, *look
+        d = np.asarray(d, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(d > 0, (w**2 - u**2) / (2 * np.where(d > 0, d, 1.0)), 0.0)
+        force = self.m * a + r_b + self.tf_t
+        ok = (np.maximum(force, 0.0) <= f_t * (1 + _TOL) + _TOL) & ~(
+            (force > 0) & (a > veh.accel_limit + _TOL))
+        if veh.friction_force_N is not None:
+            brake = np.maximum(-(self.m * a + r_b + self.tf_e), 0.0)
+            f_e = brake if veh.regen_model == "wang_rakha" else np.minimum(brake, f_lim)
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        return ok | (d <= 0)
+
+    def _curve(self, u, w, d, bad):
+        """Pieces of a limit curve (u -> w over d, lookups at the pieces' mean speeds):
+        energies per piece and their cumulative sums along the lattice."""
+        fin = np.isfinite(d)
+        e = self._step(u, w, np.where(fin, d, 0.0), self.mid)
+        bad = bad | ~fin | ~e["ok"]
+        if self.approx:
+            bad |= ~self._limits_ok(u, w, np.where(fin, d, 0.0), self.mid)
+        out = dict(piece=e, u=u, w=w, d=np.where(fin, d, np.inf), bad=bad)
+        cost = e["traction_work"] / self.vehicle.transfer_efficiency - e["used"]
+        for key, val in (("D", out["d"]), ("T", e["dt"]), ("C", cost)):
+            out[key] = np.r_[0.0, np.cumsum(np.where(bad, 0.0, val))]
+        out["B"] = np.r_[0, np.cumsum(bad)]
+        return out
+
+    # ------------------------------------------------------------ tables
+    def _mode0_substeps(self, pa, pb, L):
+        """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
+        (edge index, u, w, length, lookups index, at-node flag)."""
+        B = self.bounds
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        i_lo = np.searchsorted(B, lo, side="right")  # first bound strictly above lo
+        i_hi = np.searchsorted(B, hi, side="left")  # first bound at or above hi
+        n = np.maximum(i_hi - i_lo + 1, 1)
+        parent = np.repeat(np.arange(pa.size), n)
+        first = np.r_[0, np.cumsum(n)[:-1]]
+        q = np.arange(parent.size) - first[parent]
+        last = q == n[parent] - 1
+        b0 = np.where(q == 0, lo[parent], B[np.minimum(i_lo[parent] + q - 1, B.size - 1)])
+        b1 = np.where(last, hi[parent], B[np.minimum(i_lo[parent] + q, B.size - 1)])
+        w = self.w
+        down = (pb < pa)[parent]
+        u, x = np.where(down, w[b1], w[b0]), np.where(down, w[b0], w[b1])
+        va, vb = w[pa][parent], w[pb][parent]
+        den = vb**2 - va**2
+        hold = (pb == pa)[parent]
+        Lp = L[parent]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dd = np.where(hold, Lp, Lp * (x**2 - u**2) / np.where(hold, 1.0, den))
+        # the sub-step's mean speed: a lattice node (an even number of intervals) or the
+        # mean of one lattice interval (odd)
+        span = b1 - b0
+        at_node = hold | (span % 2 == 0)
+        idx = np.where(at_node, (b0 + b1) // 2, (b0 + b1 - 1) // 2)
+        return parent, first, u, x, dd, idx, at_node, b0, b1
+
+    def mode0(self, pa, pb, L, full=False):
+        """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
+        lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
+        energies (dict as :func:`edge_energy`) instead."""
+        parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L)
+        mi = np.minimum(idx, self.c.size - 1)
+        look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
+                                                                            strict=True))
+        e = self._step(u, x, dd, look)
+        # traction within the tractive effort at both ends of each sub-step too (the power
+        # limit bends over a sub-step of DV_SUB_HIGH)
+        Rn, FTn = self.node[0], self.node[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(dd > 0, (x**2 - u**2) / (2 * np.where(dd > 0, dd, 1.0)), 0.0)
+        for b in (b0, b1):
+            f = self.m * a + Rn[b] + self.tf_t
+            e["ok"] &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0) | (dd <= 0)
+        if self.approx:
+            e["ok"] = e["ok"] & self._limits_ok(u, x, dd, look)
+        ok = np.logical_and.reduceat(e["ok"], first) if first.size else np.zeros(0, bool)
+        if full:
+            out = {k: np.add.reduceat(e[k], first) for k in _ENERGY_KEYS}
+            for k in ("force", "electric_force", "friction_force"):
+                out[k] = np.add.reduceat(e[k] * dd, first) / L
+            out["ok"] = ok
+            return out
+        cost = np.add.reduceat(e["traction_work"] / self.vehicle.transfer_efficiency - e["used"],
+                               first)
+        t = np.add.reduceat(e["dt"], first)
+        return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    def _hold_cost(self, p, length):
+        """(cost, time, ok) of holding lattice speed p over length (zero length: free)."""
+        h = self.hold
+        cost = (h["traction_work"][p] / self.vehicle.transfer_efficiency - h["used"][p]) * length
+        t = np.where(length > 0, h["dt"][p] * length, 0.0)
+        ok = h["ok"][p] | (length <= 0)  # zero-length holds (_rest) need no feasibility
+        return np.where(length > 0, cost, 0.0), t, ok
+
+    @staticmethod
+    def _rest(L, dist):
+        """The hold's length L - dist (0 where under 1e-9 L, or where dist is inf)."""
+        r = L - np.where(np.isfinite(dist), dist, 0.0)
+        return np.where(r > 1e-9 * L, r, 0.0)
+
+    def limit_modes(self, pa, pb, L):
+        """Realisations 1 and 2 (:data:`REALISATIONS`) of edges pa -> pb over L: two (cost,
+        time) pairs, inf where infeasible (and where pa == pb)."""
+        up, dn = pb > pa, pb < pa
+        out = []
+        tol = L * (1 + 1e-12)
+        # 1: full traction up to v_b then hold; or hold v_a then the deceleration limit
+        tr, de = self.trac, self.dec
+        d_up = tr["D"][pb] - tr["D"][pa]
+        d_dn = de["D"][pa] - de["D"][pb]
+        ok_up = up & (tr["B"][pb] == tr["B"][pa]) & (d_up <= tol)
+        ok_dn = dn & (de["B"][pa] == de["B"][pb]) & (d_dn <= tol)
+        dist = np.where(up, d_up, d_dn)
+        hold_p = np.where(up, pb, pa)
+        hc, ht, hok = self._hold_cost(hold_p, self._rest(L, dist))
+        c = np.where(up, tr["C"][pb] - tr["C"][pa], de["C"][pa] - de["C"][pb]) + hc
+        t = np.where(up, tr["T"][pb] - tr["T"][pa], de["T"][pa] - de["T"][pb]) + ht
+        ok = (ok_up | ok_dn) & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        # 2: the electric brake at its limit (slowing: hold v_a first; gaining: hold v_b after)
+        el = self.el
+        if el is None:
+            out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
+            return out
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        d_e = el["D"][hi] - el["D"][lo]
+        ok_e = ((dn & (el["bad_dn"][hi] == el["bad_dn"][lo]))
+                | (up & (el["bad_up"][hi] == el["bad_up"][lo]))) & (d_e <= tol)
+        hc, ht, hok = self._hold_cost(np.where(up, pb, pa), self._rest(L, d_e))
+        c = el["C"][hi] - el["C"][lo] + hc
+        t = el["T"][hi] - el["T"][lo] + ht
+        ok = ok_e & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        return out
+
+    def tables(self, ja, jb, L):
+        """(cost, time) of edges between speed levels ja -> jb over L under the three
+        realisations."""
+        pa, pb = ja * self.mv, jb * self.mv
+        return [self.mode0(pa, pb, L)] + self.limit_modes(pa, pb, L)
+
+    # ---------------------------------------------------------- a path's rows
+    def rows(self, ja, jb, L, mode):
+        """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
+        v_end, energies dict), each with v^2 linear in s, in order along the edge."""
+        pa, pb = int(ja) * self.mv, int(jb) * self.mv
+        L = float(L)
+        w = self.w
+        rows = []
+
+        def hold(p, a, b):
+            if b - a > 1e-9 * L:
+                h = {k: np.asarray(v)[p] for k, v in self.hold.items()}
+                e = {k: h[k] * (b - a) for k in _ENERGY_KEYS}
+                e["dt"] = h["dt"] * (b - a)
+                for k in ("force", "electric_force", "friction_force"):
+                    e[k] = h[k]
+                rows.append((a, b, w[p], w[p], e))
+
+        def curve(cv, ps, a0):
+            pos = a0
+            for p in ps:
+                e = {k: np.asarray(v)[p] for k, v in cv["piece"].items()}
+                d = float(cv["d"][p])
+                e = {k: float(e[k]) for k in _ENERGY_KEYS + ("force", "electric_force",
+                                                            "friction_force")}
+                rows.append((pos, pos + d, float(cv["u"][p]), float(cv["w"][p]), e))
+                pos += d
+            return pos
+
+        if mode == 0 or pa == pb:
+            e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
+            rows.append((0.0, L, w[pa], w[pb], {k: float(v[0]) for k, v in e.items()
+                                                if k != "ok"}))
+        elif mode == 1 and pb > pa:
+            end = curve(self.trac, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        elif mode == 1:
+            r = float(self._rest(L, self.dec["D"][pa] - self.dec["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.dec, range(pa - 1, pb - 1, -1), r)
+        elif pb < pa:  # electric limit, slowing
+            r = float(self._rest(L, self.el["D"][pa] - self.el["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.el, range(pa - 1, pb - 1, -1), r)
+        else:  # electric limit, gaining speed
+            end = curve(self.el, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        # close the last row on the edge's end exactly
+        a, _b, u, x, e = rows[-1]
+        rows[-1] = (a, L, u, x, e)
+        return rows
 
 
 def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty):
@@ -1571,6 +2001,7 @@ def _result(g, path, method, receptivity, opts):
     _, steps = g.evaluate(path)
     opts = dict(opts)
     opts["dp_time_s"], opts["dp_net_energy_J"] = g.totals(path)
+    opts["merged_sections"] = int(np.count_nonzero(g.merged))
     return DrivingResult(g.segment, g.vehicle, method, steps, receptivity, opts)
 
 

@@ -43,11 +43,14 @@ def level(length=800.0, limit=None):
 
 
 def _phases(res, min_len):
-    """Regime sequence with pieces shorter than ``min_len`` merged into their neighbours."""
+    """Regime sequence: consecutive rows of one regime joined (a limit curve is many short
+    rows), runs shorter than ``min_len`` dropped, neighbours of one regime joined again."""
     st = res.steps
-    st = st[(st.s_end - st.s_start) >= min_len - 1e-9]
-    seq = [r for r, _ in itertools.groupby(st.regime)]
-    return seq
+    runs = []
+    for r, grp in itertools.groupby(zip(st.regime, st.s_end - st.s_start, strict=True),
+                                    key=lambda x: x[0]):
+        runs.append((r, sum(x[1] for x in grp)))
+    return [r for r, _ in itertools.groupby(r for r, ln in runs if ln >= min_len - 1e-9)]
 
 
 # ------------------------------------------------------------- Pontryagin
@@ -68,7 +71,10 @@ def test_pontryagin_structure_level_constant_receptivity_zero():
     # where it starts (one or two edges of a few metres)
     d = brake.s_end - brake.s_start
     assert float((-brake.accel * d).sum() / d.sum()) > 0.97 * v.decel_limit
-    assert -brake.accel[d.idxmax()] == pytest.approx(v.decel_limit)
+    # (a limit curve is one row per lattice piece: the share of the brake distance driven
+    # at the deceleration limit exactly, not the longest row)
+    at_limit = np.isclose(-brake.accel, v.decel_limit, rtol=1e-6)
+    assert float(d[at_limit].sum() / d.sum()) > 0.5
     assert res.regen_used_J == 0.0  # receptivity 0 and no auxiliaries: regeneration is worthless
 
 
@@ -113,7 +119,7 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
         if (j, k, d) not in memo:
             parts = _edge_tables(
                 v, np.array([g.v[j]]), np.array([g.v[j + d]]), np.array([k * g.ds]),
-                seg.gradient_deg, G, 1.0, np.array([True]))
+                seg.gradient_deg, G, 1.0, np.array([True]), dv=g.dv)
             memo[j, k, d] = min(c[0] + lam * t[0] for c, t in parts)  # three realisations
         return memo[j, k, d]
 

@@ -58,8 +58,11 @@ def test_returned_path_recosted_finely_agrees(name, receptivity):
     res = optimal_run(veh, seg, receptivity=receptivity, time_penalty=4e4, **GRID)
     fine = res.recost()
     scale = res.traction_energy_J
-    # the DP's own sum over its tables is what the result reports (round-off)
-    assert res.options["dp_net_energy_J"] == pytest.approx(res.net_energy_J, abs=1.0)
+    # the DP's own sum over its tables is what the result reports (round-off), where every
+    # section of the grid is one piece of track; a run of short pieces (MERGE_STEPS) is
+    # costed by the DP on its mean and reported re-costed on its pieces
+    if res.options["merged_sections"] == 0:
+        assert res.options["dp_net_energy_J"] == pytest.approx(res.net_energy_J, abs=1.0)
     assert fine["time_s"] == pytest.approx(res.time_s, rel=1e-9)
     assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * scale, (
         name, receptivity, res.net_energy_J, fine["net_energy_J"])
@@ -117,3 +120,39 @@ def test_target_just_below_the_grid_minimum():
         warnings.simplefilter("error")
         ok = optimal_runs(veh, seg, [1.05 * t_min], **GRID)[0]
     assert math.isclose(ok.time_s, 1.05 * t_min, abs_tol=0.1) or ok.time_s <= 1.05 * t_min
+
+
+# ------------------------------------------------- a profile sampled every metre
+def _sampled_hill():
+    """800 m: a raised-cosine hill 10 m high over 500 m from 150 m (slope up to +/-63
+    permil), the gradient in 1 m sections (as tests/test_driving_recost.py's hill)."""
+    L, H, s0, W = 800.0, 10.0, 150.0, 500.0
+    s = np.arange(0.0, L, 1.0)
+    x = s + 0.5
+    g = np.where((x > s0) & (x < s0 + W), np.degrees(np.arctan(
+        0.5 * H * 2 * np.pi / W * np.sin(2 * np.pi * (x - s0) / W))), 0.0)
+    return _segment(L, np.c_[s, g], "sampled hill")
+
+
+def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
+    """A profile with a section every metre: each section was a section of the grid and no
+    edge could leave one, so on the hill of tests/test_driving_recost.py the train could not
+    go faster than about 5 m/s ("running time 114 s below the minimum 305.24 s" against
+    103.3 s flat-out). Runs of short pieces are now joined into sections of at least
+    MERGE_STEPS distance steps. The grid's minimum running time lies within 8 % of the
+    off-grid flat-out time (measured +5.3 % at 4 m / 0.2 m/s, against +0.05 % on the level
+    run at this grid: full traction on a merged section is planned on its steepest piece,
+    and a 32 m section of this hill spans up to 25 permil of gradient; before the fix
+    +200 %), and the returned path costs what the result says (re-costed every 0.1 m)."""
+    from aalrt.driving import flat_out
+
+    veh = aalrt.Vehicle.aalrt()
+    seg = _sampled_hill()
+    t_flat = flat_out(veh, seg).time_s
+    t_min = minimum_running_time(veh, seg, **GRID)
+    assert t_flat <= t_min <= 1.08 * t_flat, (t_min, t_flat)
+    res = optimal_run(veh, seg, running_time_s=1.1 * t_flat, **GRID)
+    assert res.options["merged_sections"] > 0
+    assert res.time_s <= 1.1 * t_flat + 1e-6
+    fine = res.recost()
+    assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * res.traction_energy_J

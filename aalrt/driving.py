@@ -39,17 +39,24 @@ section with a node on every breakpoint, and no edge leaves its section, so ever
 costed on the track as it is along it (a wheel force that changes sign at a crest falls on
 two edges, traction and braking each at its own efficiency). Tunnel resistance
 (:func:`aalrt.resistance.tunnel_resistance`) is part of the running resistance inside a
-tunnel. Each edge's energy and time are integrated in sub-steps of at most ``DV_SUB`` (1 m/s)
-of speed, placed half by distance and half by time, and in ``N_LOW`` (24) equal-speed
-sub-steps below 3 m/s (where the electric brake fades and the regenerated power falls
-through the no-load loss and the auxiliaries' draw); the limit curves are built from pieces
-of at most 0.5 m/s that stay within the limits all along each piece. Every result carries
-the path re-costed by a fine integration (:meth:`DrivingResult.recost`, 0.1 m, the track
-looked up at each step) beside the DP's own sum (``options["dp_net_energy_J"]``,
-``summary()["recost_diff_pct"]``): within 0.05 % of the traction energy on constant, stepped
-and smooth profiles (``tests/test_driving_exact.py``). The DP is the exact optimum over
-all trajectories made of such edges (``tests/test_driving.py`` checks it against brute
-force).
+tunnel. A run of consecutive pieces each shorter than :data:`MERGE_STEPS` distance steps (a
+profile sampled every metre) is joined into one section of at least that length, costed by
+the DP on its pieces' mean track force (full traction planned on the largest, the electric
+brake on the smallest, every sub-step feasible on every piece); the result then reports its
+path costed on the pieces as they are, and the DP's own sum in
+``options["dp_net_energy_J"]`` (``options["merged_sections"]`` counts such sections).
+
+Each edge is costed on a speed lattice (:class:`_Lattice`: the speed grid's step cut into
+parts of at most :data:`DV_FINE`, 0.05 m/s): sub-steps are bounded by lattice speeds (every
+lattice interval; forces, limits and powers at each sub-step's mean speed, looked up once
+per lattice speed), and the limit curves are built from lattice pieces of constant rate that
+stay within the limits all along each piece, summed once, so that a curve from v_a to v_b
+costs a difference of two cumulative sums. Every result carries the path re-costed by a fine
+integration (:meth:`DrivingResult.recost`, 0.1 m, the track looked up at each step) beside
+its reported energy (``summary()["recost_diff_pct"]``): within 0.05 % of the traction
+energy on constant, stepped, sampled and smooth profiles (``tests/test_driving_exact.py``,
+``tests/test_driving_recost.py``). The DP is the exact optimum over all trajectories made
+of such edges (``tests/test_driving.py`` checks it against brute force).
 
 Why edges of several steps: with ds = 1 m and dv = 0.05 m/s, one speed step per distance step
 at 19 m/s is an acceleration of v dv / ds = 0.97 m/s^2; coasting (0.02-0.03 m/s^2) and the
@@ -72,9 +79,9 @@ tractive-effort curve up to v_b and then holding v_b, or holding v_a and then br
 deceleration limit down to v_b (the Pontryagin arcs, so the minimum running time is flat-out
 driving to within a fraction of a speed step); and the electric brake at its limit, no
 friction (the arc the regeneration models favour: without it the DP mixes friction notches
-with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on ``N_SUB`` = 4
-sub-steps of each piece (:func:`edge_energy`), so a long edge never exceeds the power limits
-at its fast end.
+with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on every lattice
+sub-step, and traction within the tractive effort is checked at both ends of each sub-step
+too, so a long edge never exceeds the power limits at its fast end.
 
 Running time: the Lagrangian J + lam T is minimised by one DP pass per multiplier lam; the
 first multiplier comes from the same search on a grid 4x coarser in distance and speed

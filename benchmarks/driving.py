@@ -1,116 +1,241 @@
-"""Speed of the optimal-driving DP (aalrt.driving) against the issue's targets.
+"""Speed and memory of the optimal-driving DP (aalrt.driving) against issue 18's targets.
 
-Writes results/bench_driving.csv, one row per measurement:
+Writes results/bench_driving.csv, one row per measurement, each with the issue's target
+beside it (``target_s``, ``target_GB``) and whether it was met:
 
-* ``one_pass``: one DP pass (one multiplier) on Ayat-2 -> Ayat-1 at ds = 1 m, dv = 0.05 m/s;
-* ``one_run``: ``optimal_run`` at a running-time target on the same run and grid
-  (target: <= 0.5 s);
-* ``whole_line``: every run of the line in both directions (44) x 5 running times
-  (1, 1.03, 1.05, 1.10, 1.20 x the CBR run's time) with ``optimal_runs`` in a pool of 2
-  processes (target: <= 60 s on 2 cores); ``grid`` names the grid;
-* ``casadi``: CasADi + IPOPT (``optimal_run_nlp``, 200 intervals, from its own start and from
-  the DP's profile, the better kept) on three runs (level, climb, descent) at the DP's running
-  time: its solve time and net energy beside the DP's time and net energy.
+* ``aalrt_run``: ``optimal_run`` on Ayat-2 -> Ayat-1 (Table A.1, level, 85 s, physical
+  regeneration, receptivity 1) at the default grid 1 m / 0.05 m/s, and at 0.5 m / 0.025 m/s
+  for the grid's convergence (``conv_pct``: net energy change 1 m -> 0.5 m, % of the 1 m
+  value). Target: <= 0.1 s at a grid within 0.1 % of the converged optimum.
+* ``one_pass``: one DP pass (one multiplier) of the same run and grid, the graph built.
+* ``market_ridge``: Market -> Ridge of ``data/lines/example_ttobench.json`` (930 m, a
+  profile with a curve, a tunnel and a limit), 80 s, 1 m / 0.05 m/s. Target: <= 1 s.
+* ``intercity``: ``../shared/ttobench/tracks/00_var_gradient_minusplus_6.json`` (48.5 km)
+  with ``CH_Stadler_KISS_SBB``, 1.1 x its flat-out time, at the grid ``--intercity-grid``
+  (the 1 m grid would need about 38 M nodes). Target: <= 2 s and <= 2 GB (within 0.1 % of
+  the converged NLP: not measured here; the NLP check takes constant-gradient runs only).
+* ``stgallen``: every section of ``CH_StGallen_Wil_Journey_01`` on its track and train at
+  its maximum running time, at the grid ``--intercity-grid``. Target: <= 10 s in all.
+* ``casadi`` (``--nlp``): CasADi + IPOPT (``optimal_run_nlp``, 400 intervals, the better of
+  two starts) on the level run at the DP's running time, beside the DP.
 
-Times are wall-clock on a shared machine; ``load`` records the 1-minute load average.
+The TTOBench cases are skipped, with a note in the row, when ``../shared/ttobench`` is
+missing. Every case runs in its own process (``peak_rss_MB``: that process's peak resident
+memory, the interpreter and libraries included); a case that exceeds ``--limit`` seconds is
+stopped and recorded as such. Times are wall-clock on a shared machine; ``load`` is the
+1-minute load average when the case started.
 
-Usage: ``.venv/bin/python benchmarks/driving.py [--quick]`` (``--quick``: 4 m / 0.2 m/s grid
-for the whole line).
+Usage: ``.venv/bin/python benchmarks/driving.py [--quick] [--nlp] [--limit S]
+[--intercity-grid DS,DV]`` (``--quick``: no 0.5 m solve, no whole-line case).
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import os
+import resource
 import time
-from concurrent.futures import ProcessPoolExecutor
+import warnings
 from pathlib import Path
 
 import pandas as pd
 
-import aalrt
-from aalrt.driving import optimal_run, optimal_runs
-from aalrt.run import simulate_run
-
-FACTORS = (1.0, 1.03, 1.05, 1.10, 1.20)
-RESULTS = Path(__file__).resolve().parent.parent / "results"
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+TTO = ROOT.parent / "shared" / "ttobench"
 
 
-def _line_job_safe(args):
-    idx, ds, dv = args
-    vehicle, line = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt()
-    seg = line.runs()[idx]
-    t0 = time.perf_counter()
-    t_cbr = simulate_run(vehicle, seg, "cbr").time_s
-    res = optimal_runs(vehicle, seg, [f * t_cbr for f in FACTORS], ds=ds, dv=dv,
-                       at_least_minimum=True)
-    return time.perf_counter() - t0, [r.net_energy_J for r in res]
+def _rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def main(quick: bool = False) -> pd.DataFrame:
-    RESULTS.mkdir(exist_ok=True)
-    vehicle, line = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt()
-    seg = line.segment("Ayat-2", "Ayat-1")
-    rows = []
-    load = os.getloadavg()[0]
+def _aalrt_run(ds, dv):
+    import aalrt
+    from aalrt.driving import optimal_run
 
+    veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    optimal_run(veh, seg, running_time_s=85.0, ds=4.0, dv=0.2)  # warm the imports
+    times = []
+    for _ in range(3 if ds >= 1.0 else 1):
+        t0 = time.perf_counter()
+        r = optimal_run(veh, seg, running_time_s=85.0, ds=ds, dv=dv)
+        times.append(time.perf_counter() - t0)
+    s = r.summary()
+    return dict(seconds=sorted(times)[len(times) // 2], net_MJ=r.net_energy_J / 1e6,
+                time_s=r.time_s, passes=r.options["passes"],
+                recost_diff_pct=s["recost_diff_pct"])
+
+
+def _one_pass():
+    import aalrt
     from aalrt.driving import _graph
-    g = _graph(vehicle, seg, 1.0, 1.0, 0.05, 48, None)
+
+    veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    t0 = time.perf_counter()
+    g = _graph(veh, seg, 1.0, 1.0, 0.05, 48, None)
+    t_graph = time.perf_counter() - t0
     t0 = time.perf_counter()
     g.solve(3e5)
-    rows.append(dict(case="one_pass", run=seg.label, grid="1 m / 0.05 m/s",
-                     seconds=time.perf_counter() - t0, target_s=None, load=load))
+    return dict(seconds=time.perf_counter() - t0, graph_s=t_graph,
+                note=f"N={g.N} stages, J={g.J} speeds, E={g.E} edges per speed")
 
-    t_cbr = simulate_run(vehicle, seg, "cbr").time_s
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        r = optimal_run(vehicle, seg, running_time_s=1.05 * t_cbr)
-        times.append(time.perf_counter() - t0)
-    rows.append(dict(case="one_run", run=seg.label, grid="1 m / 0.05 m/s",
-                     seconds=sorted(times)[1], target_s=0.5, load=load,
-                     passes=r.options["passes"], net_MJ=r.net_energy_J / 1e6))
 
-    ds, dv = (4.0, 0.2) if quick else (1.0, 0.05)
-    jobs = [(i, ds, dv) for i in range(len(line.runs()))]
+def _market_ridge():
+    import aalrt
+    from aalrt.driving import optimal_run
+    from aalrt.vehicle import data_dir
+
+    line = aalrt.Line.from_file(data_dir() / "lines" / "example_ttobench.json")
+    seg, veh = line.segment("Market", "Ridge"), aalrt.Vehicle.aalrt()
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        out = list(pool.map(_line_job_safe, jobs))
-    rows.append(dict(case="whole_line", run=f"{len(jobs)} runs x {len(FACTORS)} times",
-                     grid=f"{ds:g} m / {dv:g} m/s", seconds=time.perf_counter() - t0,
-                     target_s=60.0, load=os.getloadavg()[0],
-                     cpu_seconds=sum(o[0] for o in out)))
+    r = optimal_run(veh, seg, running_time_s=80.0)
+    s = r.summary()
+    return dict(seconds=time.perf_counter() - t0, net_MJ=r.net_energy_J / 1e6, time_s=r.time_s,
+                passes=r.options["passes"], recost_diff_pct=s["recost_diff_pct"],
+                note=f"merged_sections={s['merged_sections']}")
 
-    try:
-        from aalrt.driving import optimal_run_nlp
-    except ImportError:  # pragma: no cover
-        optimal_run_nlp = None
-    if optimal_run_nlp is not None:
+
+def _tto_segment(track_file, a, b, name):
+    import math
+
+    from aalrt.io import read_track
+    from aalrt.line import Profile, Segment
+
+    prof = Profile.from_track(read_track(track_file), a, b)
+    low = prof.min_speed_limit()
+    return Segment(name, "end", float(b - a), prof.mean_gradient_deg(), 0, "forward",
+                   None if math.isinf(low) else low, prof)
+
+
+def _intercity(ds, dv):
+    import aalrt
+    from aalrt.driving import flat_out, optimal_run
+
+    veh = aalrt.Vehicle.from_file(TTO / "trains" / "CH_Stadler_KISS_SBB.json")
+    seg = aalrt.Line.from_file(TTO / "tracks" / "00_var_gradient_minusplus_6.json").runs()[0]
+    T = 1.1 * flat_out(veh, seg, ds=1.0).time_s
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = optimal_run(veh, seg, running_time_s=T, ds=ds, dv=dv)
+    s = r.summary()
+    return dict(seconds=time.perf_counter() - t0, net_MJ=r.net_energy_J / 1e6, time_s=r.time_s,
+                passes=r.options["passes"], recost_diff_pct=s["recost_diff_pct"],
+                note=f"{seg.length_m / 1e3:.1f} km, target {T:.1f} s (1.1 x flat-out), "
+                     f"merged_sections={s['merged_sections']}")
+
+
+def _stgallen(ds, dv):
+    import aalrt
+    from aalrt.driving import optimal_run
+    from aalrt.io import read_journey
+
+    veh = aalrt.Vehicle.from_file(TTO / "trains" / "CH_Stadler_KISS_SBB.json")
+    j = read_journey(TTO / "journeys" / "CH_StGallen_Wil_Journey_01.json",
+                     tracks_dir=TTO / "tracks")
+    t0 = time.perf_counter()
+    nets, notes = [], []
+    for k, row in j.sections().reset_index(drop=True).iterrows():
+        seg = _tto_segment(TTO / "tracks" / "CH_StGallen_Wil.json", row.from_m, row.to_m,
+                           f"section {k + 1}")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = optimal_run(veh, seg, running_time_s=float(row.running_time_max_s), ds=ds,
+                            dv=dv)
+        nets.append(r.net_energy_J / 1e6)
+        notes.append(f"{seg.length_m / 1e3:.1f} km in {r.time_s:.1f} s "
+                     f"(max {row.running_time_max_s:g} s)")
+    return dict(seconds=time.perf_counter() - t0, net_MJ=sum(nets), note="; ".join(notes))
+
+
+def _nlp():
+    import aalrt
+    from aalrt.driving import optimal_run, optimal_run_nlp
+
+    veh = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    t0 = time.perf_counter()
+    d = optimal_run(veh, seg, running_time_s=85.0)
+    t_dp = time.perf_counter() - t0
+    best, t0 = None, time.perf_counter()
+    for init in (None, d):
         try:
-            import casadi  # noqa: F401
-        except ImportError:
-            optimal_run_nlp = None
-    if optimal_run_nlp is not None:
-        for a, b, T in [("Ayat-2", "Ayat-1", 85.0), ("Meskel square-1", "Legehar", 95.0),
-                        ("Legehar", "Meskel square-1", 70.0)]:
-            s = line.segment(a, b)
-            t0 = time.perf_counter()
-            d = optimal_run(vehicle, s, running_time_s=T)
-            t_dp = time.perf_counter() - t0
-            best, t_nlp = None, 0.0
-            for init in (None, d):  # both starts, as tests/test_driving.py; the better kept
-                t0 = time.perf_counter()
-                try:
-                    n = optimal_run_nlp(vehicle, s, d.time_s, initial=init, smoothing_W=100.0)
-                except RuntimeError:
-                    n = None
-                t_nlp += time.perf_counter() - t0
-                if n is not None and (best is None or n["net_energy_J"] < best["net_energy_J"]):
-                    best = n
-            rows.append(dict(case="casadi", run=s.label, grid="200 intervals, 2 starts",
-                             seconds=t_nlp, dp_seconds=t_dp,
-                             net_MJ=best["net_energy_J"] / 1e6 if best else None,
-                             dp_net_MJ=d.net_energy_J / 1e6, load=os.getloadavg()[0]))
+            n = optimal_run_nlp(veh, seg, d.time_s, n_intervals=400, smoothing_W=100.0,
+                                initial=init)
+        except RuntimeError:
+            continue
+        if best is None or n["net_energy_J"] < best["net_energy_J"]:
+            best = n
+    return dict(seconds=time.perf_counter() - t0, dp_seconds=t_dp,
+                net_MJ=best["net_energy_J"] / 1e6 if best else None,
+                dp_net_MJ=d.net_energy_J / 1e6,
+                note="constant regeneration model, 400 intervals, 2 starts")
+
+
+def _child(fn, args, q):
+    try:
+        out = fn(*args)
+    except Exception as exc:  # recorded, not raised: the other cases still run
+        out = dict(note=f"failed: {type(exc).__name__}: {exc}")
+    out["peak_rss_MB"] = _rss_mb()
+    q.put(out)
+
+
+def _run(fn, args, limit):
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(fn, args, q))
+    load = os.getloadavg()[0]
+    p.start()
+    try:
+        out = q.get(timeout=limit)
+    except Exception:
+        out = dict(note=f"stopped after {limit:g} s")
+    p.join(5)
+    if p.is_alive():
+        p.kill()
+        p.join()
+    out["load"] = load
+    return out
+
+
+def main(quick=False, nlp=False, limit=600.0, grid=(20.0, 0.25)):
+    RESULTS.mkdir(exist_ok=True)
+    rows = []
+
+    def add(case, run, grid_name, fn, args, target_s=None, target_gb=None):
+        out = _run(fn, args, limit)
+        row = dict(case=case, run=run, grid=grid_name, target_s=target_s, target_GB=target_gb)
+        row.update(out)
+        if "seconds" in out and target_s is not None:
+            row["met"] = bool(out["seconds"] <= target_s and (
+                target_gb is None or out["peak_rss_MB"] / 1024 <= target_gb))
+        rows.append(row)
+        print({k: v for k, v in row.items() if v is not None}, flush=True)
+
+    add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "1 m / 0.05 m/s", _aalrt_run, (1.0, 0.05), 0.1)
+    if not quick:
+        add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "0.5 m / 0.025 m/s", _aalrt_run,
+            (0.5, 0.025))
+        a, b = rows[-2], rows[-1]
+        if "net_MJ" in a and "net_MJ" in b:
+            a["conv_pct"] = 100 * (b["net_MJ"] - a["net_MJ"]) / a["net_MJ"]
+    add("one_pass", "Ayat-2 -> Ayat-1", "1 m / 0.05 m/s", _one_pass, ())
+    add("market_ridge", "Market -> Ridge, 80 s", "1 m / 0.05 m/s", _market_ridge, (), 1.0)
+    gname = f"{grid[0]:g} m / {grid[1]:g} m/s"
+    if (TTO / "tracks" / "00_var_gradient_minusplus_6.json").exists():
+        add("intercity", "00_var_gradient_minusplus_6, KISS", gname, _intercity, grid, 2.0, 2.0)
+    else:
+        rows.append(dict(case="intercity", target_s=2.0, target_GB=2.0,
+                         note=f"skipped: {TTO} not found"))
+    if (TTO / "journeys" / "CH_StGallen_Wil_Journey_01.json").exists():
+        add("stgallen", "CH_StGallen_Wil journey 01, every section", gname, _stgallen, grid,
+            10.0)
+    else:
+        rows.append(dict(case="stgallen", target_s=10.0, note=f"skipped: {TTO} not found"))
+    if nlp:
+        add("casadi", "Ayat-2 -> Ayat-1, 85 s", "400 intervals", _nlp, ())
     df = pd.DataFrame(rows)
     df.to_csv(RESULTS / "bench_driving.csv", index=False)
     print(df.to_string(index=False))
@@ -120,4 +245,8 @@ def main(quick: bool = False) -> pd.DataFrame:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    main(ap.parse_args().quick)
+    ap.add_argument("--nlp", action="store_true")
+    ap.add_argument("--limit", type=float, default=600.0)
+    ap.add_argument("--intercity-grid", default="20,0.25")
+    a = ap.parse_args()
+    main(a.quick, a.nlp, a.limit, tuple(float(x) for x in a.intercity_grid.split(",")))

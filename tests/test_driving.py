@@ -148,16 +148,15 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # -------------------------------------------------------- grid convergence
 # Net energy [MJ] of the optimal driving at 1.05 x the CBR run's time (physical model,
 # receptivity 1) on the default grid (1 m, 0.05 m/s) and on the grid with both steps halved
-# (0.5 m, 0.025 m/s): measured and pinned after the exact costing of issue 18 (old -> new at
-# 1 m: Ayat-2 -> Ayat-1 7.66123 -> 7.77577, Ayat-1 -> Ayat-2 7.45254 -> 7.56436, Mazoria ->
-# Chemical Co. 11.84418 -> 11.97481, Chemical Co. -> Mazoria 3.00814 -> 3.12155: the old
-# costing evaluated each edge at 4 sub-steps' mean speeds and reported 1-2 % less than the
-# same path costs, re-costed every 0.1 m).
+# (0.5 m, 0.025 m/s): measured and pinned on the costing lattice of issue 18 (at 1 m: the old
+# optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact costing on sub-steps
+# 7.77577 / 7.56436 / 11.97481 / 3.12155, the lattice 7.68941 / 7.49302 / 11.89728 / 3.07320
+# for the four runs below, in order; each re-costed every 0.1 m within 0.05 %).
 CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
-    ("Ayat-2", "Ayat-1"): (7.77577, 7.73562),  # -0.36 %
-    ("Ayat-1", "Ayat-2"): (7.56436, 7.51186),  # -0.34 %, t 0/-0.001 s, 8.9/4.0 kJ
-    ("Mazoria", "Chemical Co."): (11.97481, 11.91142),  # -0.37 %, t 0/0 s, 11.7/1.6 kJ
-    ("Chemical Co.", "Mazoria"): (3.12155, 3.06756),  # -0.47 %, t 0.001/0 s, 10.4/3.7 kJ
+    ("Ayat-2", "Ayat-1"): (7.68941, 7.68364),  # -0.04 %, t 0/0 s, 3.0/7.5 kJ
+    ("Ayat-1", "Ayat-2"): (7.49302, 7.47300),  # -0.13 %, t 0/0 s, 10.3/3.7 kJ
+    ("Mazoria", "Chemical Co."): (11.89728, 11.87526),  # -0.13 %, t 0/0.008 s, 10.3/10.5 kJ
+    ("Chemical Co.", "Mazoria"): (3.07320, 3.03958),  # -0.30 %, t 0/0 s, 10.5/6.3 kJ
 }
 
 
@@ -165,8 +164,8 @@ def test_grid_convergence_pinned(line, vehicle):
     """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) lowers the net energy at a
     fixed running time by < 0.5 % of the energy the driving moves around -- the run's
     traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
-    larger (measured 0.34-0.47 % since the costing is exact: the 1 m grid's own error, which
-    the old optimistic costing hid). Each path takes at most the target time, its
+    larger (measured 0.04-0.30 % on the costing lattice; 0.34-0.47 % with the exact costing
+    on sub-steps before it, whose coarser curves cost more). Each path takes at most the target time, its
     duality-gap bound is below 0.2 % of the same scale, and the re-costed path agrees with
     the DP within 0.05 % of its traction energy."""
     from aalrt.run import simulate_run
@@ -395,10 +394,11 @@ def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
 def test_dp_approaches_the_converged_nlp_from_above(line):
     """Level run, constant model, 85 s: the collocation NLP has converged by 400 intervals
     (400 -> 800 moves it by < 0.01 %), and the DP approaches it from above as its grid is
-    refined -- 1.18 % above at 1 m since the DP's costing is exact (it was 0.23 % with the
-    old, optimistic costing; measured 8.0688 against 7.9750 MJ). The NLP evaluates its forces
-    at its intervals' mean speeds and is not re-costed: part of the gap may be the NLP's own
-    optimism (issue 18 part 4, open)."""
+    refined: measured 8.0077 MJ at 1 m / 0.05 m/s (+0.42 %), 7.9922 MJ at 0.5 m / 0.025 m/s
+    (+0.23 %) against 7.9740 MJ (800 intervals); bound 0.5 % at 1 m (it was +1.18 % with the
+    exact costing on sub-steps before the costing lattice, 8.0688 MJ). The NLP evaluates its
+    forces at its intervals' mean speeds and is not re-costed (issue 18 part 4: the 0.1 %
+    target is not met at 1 m)."""
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 
@@ -410,4 +410,4 @@ def test_dp_approaches_the_converged_nlp_from_above(line):
            for n in (400, 800)]
     assert abs(nlp[1] - nlp[0]) < 1e-4 * abs(nlp[1])
     assert dp1.net_energy_J > dp05.net_energy_J > nlp[1]
-    assert dp1.net_energy_J - nlp[1] < 1.5e-2 * nlp[1]
+    assert dp1.net_energy_J - nlp[1] < 5e-3 * nlp[1]

@@ -117,7 +117,6 @@ import numpy as np
 import pandas as pd
 
 from ._driving_track import (
-    TrackPieces,
     fine_recost,
     span_extremes,
     split_on_track,
@@ -598,6 +597,7 @@ def _merge_short(bps, min_len, hard):
     lens = np.diff(bps)
     out, merged = [float(bps[0])], []
     acc = 0  # pieces in the open group of short pieces
+    bps_start = out[0]  # where the open group starts
     for q, ln in enumerate(lens.tolist()):
         b = float(bps[q + 1])
         start_hard = any(abs(out[-1] - h) < 1e-9 for h in hard)
@@ -619,8 +619,9 @@ def _merge_short(bps, min_len, hard):
 class _Graph:
     """Distance x speed grid, edge set and cost tables of one run (internal)."""
 
-    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span):
+    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, dv_fine=None):
         L = float(segment.length_m)
+        self.dv_fine = dv_fine  # the costing lattice's step (None: DV_FINE)
         self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
         # the distance grid: uniform within each section of constant track (gradient,
         # curvature piece, tunnel, speed limit), with a node on every breakpoint, so that
@@ -704,8 +705,8 @@ class _Graph:
         # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
         # (the curves' distances from the costing lattice, as the tables cost them)
-        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity)
-        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity)
+        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
+        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
                    for tf_ in {tf_min, tf_max}}
         mv = lat_fav.mv
 
@@ -766,11 +767,9 @@ class _Graph:
         self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
 
         # ---- cost tables: one per distinct section (its step, track and none crossing it)
-        va = np.broadcast_to(self.v[:, None], (J, E))
-        vb = self.v[np.clip(np.arange(J)[:, None] + D, 0, J - 1)]
         sel = np.flatnonzero(valid)
         keys, self.tables, self.table_track = {}, [], []
-        lattices = {}
+        lattices, geom = {}, None
         ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
         jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
         sec_row = np.empty(len(n_cells), dtype=np.int64)
@@ -794,11 +793,13 @@ class _Graph:
                 keys[key] = len(self.tables)
                 if tkey not in lattices:
                     lattices[tkey] = _Lattice(vehicle, dv, J, tkey[1], tkey[0], tkey[2],
-                                              receptivity, *tkey[3:])
+                                              receptivity, *tkey[3:], dv_fine=dv_fine)
                 lat = lattices[tkey]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
-                parts = lat.tables(ja, jb, d)
+                if geom is None:
+                    geom = lat.geometry(ja * lat.mv, jb * lat.mv)
+                parts = lat.tables(ja, jb, d, geom=geom)
                 table = []
                 for c_, t_ in parts:
                     cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
@@ -1310,7 +1311,7 @@ class _Lattice:
     """
 
     def __init__(self, vehicle, dv, n_levels, gradient_deg, track_force_N, tunnel,
-                 receptivity, tf_max=None, tf_min=None):
+                 receptivity, tf_max=None, tf_min=None, dv_fine=None):
         self.vehicle, self.receptivity = vehicle, float(receptivity)
         self.gradient, self.tf, self.tunnel = float(gradient_deg), float(track_force_N), float(
             tunnel)
@@ -1321,7 +1322,7 @@ class _Lattice:
         tf_t = self.tf if tf_max is None else float(tf_max)
         tf_e = self.tf if tf_min is None else float(tf_min)
         self.tf_t, self.tf_e = tf_t, tf_e
-        self.mv = mv = max(int(math.ceil(dv / DV_FINE - 1e-9)), 1)
+        self.mv = mv = max(int(math.ceil(dv / (dv_fine or DV_FINE) - 1e-9)), 1)
         self.h = dv / mv
         P = (n_levels - 1) * mv
         self.w = w = np.arange(P + 1) * self.h
@@ -1420,9 +1421,18 @@ class _Lattice:
         return out
 
     # ------------------------------------------------------------ tables
-    def _mode0_substeps(self, pa, pb, L):
+    def _mode0_substeps(self, pa, pb, L, geom=None):
         """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
-        (edge index, u, w, length, lookups index, at-node flag)."""
+        (edge index, first sub-step of each edge, u, w, length, lookups index, at-node flag,
+        lower and upper lattice bound); ``geom``: :meth:`geometry` of (pa, pb), reused."""
+        g = self.geometry(pa, pb) if geom is None else geom
+        dd = np.where(g["hold"], L[g["parent"]], L[g["parent"]] * g["frac"])
+        return (g["parent"], g["first"], g["u"], g["x"], dd, g["idx"], g["at_node"], g["b0"],
+                g["b1"])
+
+    def geometry(self, pa, pb):
+        """The lattice sub-steps of constant-acceleration edges pa -> pb, independent of the
+        edges' lengths and of the track (shared by every table of a grid)."""
         B = self.bounds
         lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
         i_lo = np.searchsorted(B, lo, side="right")  # first bound strictly above lo
@@ -1440,24 +1450,26 @@ class _Lattice:
         va, vb = w[pa][parent], w[pb][parent]
         den = vb**2 - va**2
         hold = (pb == pa)[parent]
-        Lp = L[parent]
         with np.errstate(divide="ignore", invalid="ignore"):
-            dd = np.where(hold, Lp, Lp * (x**2 - u**2) / np.where(hold, 1.0, den))
+            frac = np.where(hold, 1.0, (x**2 - u**2) / np.where(hold, 1.0, den))
         # the sub-step's mean speed: a lattice node (an even number of intervals) or the
         # mean of one lattice interval (odd)
         span = b1 - b0
         at_node = hold | (span % 2 == 0)
         idx = np.where(at_node, (b0 + b1) // 2, (b0 + b1 - 1) // 2)
-        return parent, first, u, x, dd, idx, at_node, b0, b1
+        return dict(parent=parent, first=first, u=u, x=x, frac=frac, idx=idx, at_node=at_node,
+                    b0=b0, b1=b1, hold=hold, dv2=den)
 
-    def mode0(self, pa, pb, L, full=False):
+    def mode0(self, pa, pb, L, full=False, geom=None):
         """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
         lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
         energies (dict as :func:`edge_energy`) instead."""
-        parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L)
+        parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
         mi = np.minimum(idx, self.c.size - 1)
         look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
                                                                             strict=True))
+        if not full:
+            return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
         e = self._step(u, x, dd, look)
         # traction within the tractive effort at both ends of each sub-step too (the power
         # limit bends over a sub-step of DV_SUB_HIGH)
@@ -1480,6 +1492,46 @@ class _Lattice:
                                first)
         t = np.add.reduceat(e["dt"], first)
         return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):
+        """:meth:`mode0`'s tables, the physics of :func:`_uniform_step` with only the cost,
+        the time and the feasibility computed."""
+        veh, m = self.vehicle, self.m
+        r_b, f_t, f_lim = look
+        w = self.w
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)  # one acceleration per edge
+        a = a_e[parent]
+        vsum = u + x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt = np.where(vsum > 0, 2 * dd / np.where(vsum > 0, vsum, 1.0), np.inf)
+        force = m * a + r_b + self.tf
+        trac = np.maximum(force, 0.0)
+        brake = np.maximum(-force, 0.0)
+        ok = ((trac <= f_t * (1 + _TOL) + _TOL) & np.isfinite(dt)
+              & ~((force > 0) & (a > veh.accel_limit + _TOL)))
+        if veh.regen_model == "wang_rakha":
+            f_e = brake
+        else:
+            f_e = np.minimum(brake, f_lim)
+        if veh.friction_force_N is not None:
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        Rn, FTn = self.node[0], self.node[1]
+        for b in (b0, b1):
+            f = m * a + Rn[b] + self.tf_t
+            ok &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0)
+        if self.approx:
+            ok &= self._limits_ok(u, x, dd, look)
+        vm = 0.5 * vsum
+        p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
+        aux = np.minimum(p_el, veh.aux_power_W)
+        used = aux + self.receptivity * (p_el - aux)
+        with np.errstate(invalid="ignore"):
+            cost = trac * dd / veh.transfer_efficiency - np.where(np.isfinite(dt), used * dt,
+                                                                  0.0)
+        ok = np.logical_and.reduceat(ok, first) & (-a_e <= veh.decel_limit + _TOL)
+        c = np.add.reduceat(cost, first)
+        t = np.add.reduceat(dt, first)
+        return np.where(ok, c, np.inf), np.where(ok, t, np.inf)
 
     def _hold_cost(self, p, length):
         """(cost, time, ok) of holding lattice speed p over length (zero length: free)."""
@@ -1530,11 +1582,11 @@ class _Lattice:
         out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
         return out
 
-    def tables(self, ja, jb, L):
+    def tables(self, ja, jb, L, geom=None):
         """(cost, time) of edges between speed levels ja -> jb over L under the three
-        realisations."""
+        realisations; ``geom``: :meth:`geometry` of the edges, reused across tables."""
         pa, pb = ja * self.mv, jb * self.mv
-        return [self.mode0(pa, pb, L)] + self.limit_modes(pa, pb, L)
+        return [self.mode0(pa, pb, L, geom=geom)] + self.limit_modes(pa, pb, L)
 
     # ---------------------------------------------------------- a path's rows
     def rows(self, ja, jb, L, mode):
@@ -1761,7 +1813,9 @@ class _CoarseGuess:
 
     def __init__(self, g, max_span, lam_guess, factor=4):
         ds, dv = g.ds * factor, g.dv * factor
-        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span)
+        # a guess only: costed on the coarse speed grid itself (one lattice step per speed
+        # step)
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv)
         self.search = _TimeSearch(gc, lam_guess)
 
     @classmethod

@@ -397,7 +397,7 @@ def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
 def test_dp_approaches_the_converged_nlp_from_above(line):
     """Level run, constant model, 85 s: the collocation NLP has converged by 400 intervals
     (400 -> 800 moves it by < 0.01 %), and the DP approaches it from above as its grid is
-    refined: measured 8.0077 MJ at 1 m / 0.05 m/s (+0.42 %), 7.9922 MJ at 0.5 m / 0.025 m/s
+    refined: measured 7.9975 MJ at 1 m / 0.05 m/s (+0.29 %), 7.9922 MJ at 0.5 m / 0.025 m/s
     (+0.23 %) against 7.9740 MJ (800 intervals); bound 0.5 % at 1 m (it was +1.18 % with the
     exact costing on sub-steps before the costing lattice, 8.0688 MJ). The NLP evaluates its
     forces at its intervals' mean speeds and is not re-costed (issue 18 part 4: the 0.1 %

@@ -367,17 +367,19 @@ def test_oracle_hand_values():
 
 
 # ----------------------------------------------------------------- the DP, re-costed
-# Opt-in until issue 18 lands: on main's DP these cases take about 15 min on 2 cores and the
-# energy checks fail by +0.18 % to +9.3 % (the DP under-reports what its paths cost; the
-# exact-costing DP is merged and reverted in the history, see issue 18). Run them with
-# AALRT_RECOST=1; make them unconditional when the DP is exact and fast.
-_dp_cases = pytest.mark.skipif(
+# Since issue 18's costing lattice these cases hold; the profiles sampled every metre (the
+# hill and the climb-level-descent run: runs of short pieces merged, many cost tables, about
+# 15-30 s each on 2 cores) stay opt-in with AALRT_RECOST=1, the others run by default (a few
+# seconds each, solved once for the three tests).
+SLOW = {"hill", "climb-level-descent"}
+_opt_in = pytest.mark.skipif(
     os.environ.get("AALRT_RECOST") != "1",
-    reason="issue 18: slow (~15 min) and fails on the current DP; set AALRT_RECOST=1")
+    reason="slow (15-30 s per case: a profile sampled every metre); set AALRT_RECOST=1")
+DP_CASES = [pytest.param(c, id=_ids(c), marks=[_opt_in] if c[0] in SLOW else [])
+            for c in CASES]
 
 
-@_dp_cases
-@pytest.mark.parametrize("case", CASES, ids=_ids)
+@pytest.mark.parametrize("case", DP_CASES)
 def test_dp_energy_is_what_its_path_costs(case):
     """The DP's net energy equals the re-costed net energy of its own path within 0.05 %
     (normaliser: module docstring), and the running times agree to 1e-6 s."""
@@ -389,8 +391,7 @@ def test_dp_energy_is_what_its_path_costs(case):
         f"({100 * rel:+.3f} %)")
 
 
-@_dp_cases
-@pytest.mark.parametrize("case", CASES, ids=_ids)
+@pytest.mark.parametrize("case", DP_CASES)
 def test_dp_traction_and_regeneration_are_what_its_path_costs(case):
     """The parts of the net energy agree too, each within 0.05 % of the same normaliser:
     the traction supply energy and the regenerated energy used (an exact costing gets both
@@ -403,8 +404,7 @@ def test_dp_traction_and_regeneration_are_what_its_path_costs(case):
     assert abs(d_used) <= RTOL * norm, f"{_ids(case)}: regeneration used {d_used / 1e3:+.1f} kJ"
 
 
-@_dp_cases
-@pytest.mark.parametrize("case", CASES, ids=_ids)
+@pytest.mark.parametrize("case", DP_CASES)
 def test_dp_path_respects_speed_and_rate_limits(case):
     """Along the whole path (every 0.1 m): speed <= the local limit and the line speed,
     acceleration under traction <= accel_limit, deceleration <= decel_limit; the mechanical

@@ -41,7 +41,6 @@ import dataclasses
 import functools
 import importlib.util
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -367,16 +366,9 @@ def test_oracle_hand_values():
 
 
 # ----------------------------------------------------------------- the DP, re-costed
-# Since issue 18's costing lattice these cases hold; the profiles sampled every metre (the
-# hill and the climb-level-descent run: runs of short pieces merged, many cost tables, about
-# 15-30 s each on 2 cores) stay opt-in with AALRT_RECOST=1, the others run by default (a few
-# seconds each, solved once for the three tests).
-SLOW = {"hill", "climb-level-descent"}
-_opt_in = pytest.mark.skipif(
-    os.environ.get("AALRT_RECOST") != "1",
-    reason="slow (15-30 s per case: a profile sampled every metre); set AALRT_RECOST=1")
-DP_CASES = [pytest.param(c, id=_ids(c), marks=[_opt_in] if c[0] in SLOW else [])
-            for c in CASES]
+# Opt-in (AALRT_RECOST=1) until issue 18's costing lattice: every case now runs by default
+# (2-7 s each on 2 cores, solved once for the three tests below).
+DP_CASES = [pytest.param(c, id=_ids(c)) for c in CASES]
 
 
 @pytest.mark.parametrize("case", DP_CASES)

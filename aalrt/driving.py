@@ -3,7 +3,8 @@ position, running-time targets through a Lagrange multiplier on time.
 
 The problem
 -----------
-Drive one run of length L from standstill to standstill in a running time T, minimising
+Drive one run of length L from standstill to standstill (or from ``v_start`` to ``v_end``,
+each the nearest speed of the grid) in a running time T, minimising
 
     J = E_supply - E_used,   E_supply = W_traction / eta_t,
     E_used = E_aux,served + receptivity * (E_el - E_aux,served),
@@ -619,7 +620,8 @@ def _merge_short(bps, min_len, hard):
 class _Graph:
     """Distance x speed grid, edge set and cost tables of one run (internal)."""
 
-    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, dv_fine=None):
+    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, dv_fine=None,
+                 v_start=0.0, v_end=0.0):
         L = float(segment.length_m)
         self.dv_fine = dv_fine  # the costing lattice's step (None: DV_FINE)
         self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
@@ -665,8 +667,10 @@ class _Graph:
         self.J = J = n_dv + 1
         self.v = np.arange(J) * dv
         self.node_ok = self.v[None, :] <= lim[:, None] + 1e-9  # (N+1, J)
-        self.node_ok[0, 1:] = False
-        self.node_ok[N, 1:] = False
+        # the boundary speeds: the grid speeds nearest v_start and v_end (0: standstill)
+        self.j_start, self.j_end = (min(int(round(x / dv)), J - 1) for x in (v_start, v_end))
+        self.node_ok[0, :] = np.arange(J) == self.j_start
+        self.node_ok[N, :] = self.node_ok[N] & (np.arange(J) == self.j_end)
         m = vehicle.effective_mass_kg
         track_force = grade_resistance(grad_mid, vehicle) + _curve_force(rad_mid, vehicle)
         self.grad_mid, self.track_force_mid = grad_mid, np.asarray(track_force, dtype=float)
@@ -822,7 +826,7 @@ class _Graph:
         function, the policy and the policy's time-to-go for :meth:`deviations`."""
         N, J = self.N, self.J
         V = np.full((N + 1 + self.kmax) * J, np.inf)
-        V[N * J] = 0.0
+        V[N * J + self.j_end] = 0.0
         W, fast = [], []
         for table in self.tables:  # the best realisation of each edge at this multiplier
             ws = np.stack([w_energy * c + lam * t if lam else w_energy * c for c, t in table])
@@ -851,7 +855,7 @@ class _Graph:
                 choice[i, a:b] = arg
             if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
                 V[base:base + J][~ok[i]] = np.inf
-        obj = V[0]
+        obj = V[self.j_start]
         if not np.isfinite(obj):
             raise ValueError(
                 f"no feasible trajectory for run {self.segment.label} on the grid "
@@ -862,7 +866,7 @@ class _Graph:
                   for table, f in zip(self.tables, fast, strict=True)]
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
-            tpol[N * J] = 0.0
+            tpol[N * J + self.j_end] = 0.0
             jj = np.arange(J)
             for i in range(N - 1, -1, -1):
                 e = choice[i]
@@ -870,7 +874,7 @@ class _Graph:
                 tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
             self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=np.stack(W),
                              T=np.stack(tt), tpol=tpol)
-        path, i, j = [], 0, 0
+        path, i, j = [], 0, self.j_start
         while i < N:
             e = int(choice[i, j])
             k, d = int(self.K[j, e]), int(self.D[j, e])
@@ -1685,20 +1689,52 @@ def _check_search(max_span, max_passes=1):
             raise ValueError(f"{name} must be an integer >= {least}, got {val!r}")
 
 
-def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model):
+def _check_boundary(vehicle, segment, v_start, v_end):
+    """Boundary speeds: finite, >= 0, within the line speed and the speed limit where the
+    run starts / ends."""
+    for name, val, s in (("v_start", v_start, 0.0), ("v_end", v_end, float(segment.length_m))):
+        x = float(val)
+        lim = min(vehicle.line_speed, float(np.asarray(segment.speed_limit_at(s))))
+        if not (math.isfinite(x) and 0.0 <= x <= lim + 1e-9):
+            raise ValueError(f"{name} must be a speed in [0, {lim:g}] m/s (0: standstill; at "
+                             f"most the line speed and the speed limit at s={s:g} m of run "
+                             f"{segment.label}), got {val!r}")
+
+
+def _boundary_used(g, v_start, v_end):
+    """The grid speeds used for v_start / v_end, with a warning where they moved."""
+    import warnings
+
+    out = {}
+    for name, val, j in (("v_start", v_start, g.j_start), ("v_end", v_end, g.j_end)):
+        used = float(g.v[j])
+        if abs(used - float(val)) > 1e-6:
+            warnings.warn(f"{name}={float(val):g} m/s is not a speed of the grid (dv="
+                          f"{g.dv:.4g} m/s): the run uses {used:.4f} m/s", UserWarning,
+                          stacklevel=3)
+        out[f"{name}_m_s"] = used
+    return out
+
+
+def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model, v_start=0.0,
+           v_end=0.0):
     if regen_model is not None and regen_model != vehicle.regen_model:
         vehicle = dataclasses.replace(vehicle, regen_model=regen_model)
-    return _Graph(vehicle, segment, ds, dv, receptivity, max_span)
+    return _Graph(vehicle, segment, ds, dv, receptivity, max_span, v_start=v_start,
+                  v_end=v_end)
 
 
 def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
-                         dv: float = 0.05, max_span: int = 48, _graph_=None) -> float:
+                         dv: float = 0.05, max_span: int = 48, _graph_=None, *,
+                         v_start: float = 0.0, v_end: float = 0.0) -> float:
     """Shortest running time on the DP grid (flat-out driving). [s]
 
     The DP pass minimising time (energy as a tie-break). :func:`flat_out` gives the same
-    driving by direct integration, off the grid.
+    driving by direct integration, off the grid (from and to standstill only).
     """
-    g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None)
+    if _graph_ is None:
+        _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None, v_start, v_end)
     path, _ = g.solve(1.0, w_energy=1e-9)
     return g.totals(path)[0]
 
@@ -1708,8 +1744,13 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
                 ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                 regen_model: str | None = None, time_tol_s: float = 0.02,
                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
-                max_passes: int = 30) -> DrivingResult:
+                max_passes: int = 30, v_start: float = 0.0,
+                v_end: float = 0.0) -> DrivingResult:
     """Energy-optimal driving of one run (exact DP over position; module docstring).
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), each taken as the nearest speed of the grid (a warning where that moves it by
+    more than 1e-6 m/s; ``options["v_start_m_s"]``, ``options["v_end_m_s"]`` the speeds used).
 
     Parameters
     ----------
@@ -1754,9 +1795,10 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty)
     _check_search(max_span, max_passes)
-    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
     opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=running_time_s,
-                time_penalty=time_penalty)
+                time_penalty=time_penalty, **_boundary_used(g, v_start, v_end))
     if time_penalty is not None or running_time_s is None:
         lam = float(time_penalty or 0.0)
         path, _ = g.solve(lam)
@@ -1774,8 +1816,8 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
                  *, ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                  regen_model: str | None = None, time_tol_s: float = 0.02,
                  gap_tol: float = 1e-3, lam_guess: float = 3e5,
-                 max_passes: int = 30, at_least_minimum: bool = False
-                 ) -> list[DrivingResult]:
+                 max_passes: int = 30, at_least_minimum: bool = False,
+                 v_start: float = 0.0, v_end: float = 0.0) -> list[DrivingResult]:
     """:func:`optimal_run` at several running times of one run, sharing the grid, the edge
     tables and every DP pass (each pass is a point of the lower hull that serves all
     targets). Same parameters, and ``at_least_minimum``: a target below the grid's minimum
@@ -1786,7 +1828,9 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
         raise ValueError("running_times_s is empty: give at least one running time [s]")
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, times[0], None)
     _check_search(max_span, max_passes)
-    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
+    bounds = _boundary_used(g, v_start, v_end)
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     out = []
     for T in times:
@@ -1800,7 +1844,7 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
             T = search.fast[0]  # below the grid's minimum after all: raised to it
             path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
-                    time_penalty=None, **info)
+                    time_penalty=None, **bounds, **info)
         out.append(_result(g, path, "optimal", r, opts))
         _warn_time(out[-1], T, time_tol_s)
     return out
@@ -1815,7 +1859,8 @@ class _CoarseGuess:
         ds, dv = g.ds * factor, g.dv * factor
         # a guess only: costed on the coarse speed grid itself (one lattice step per speed
         # step)
-        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv)
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv,
+                    v_start=g.v[g.j_start], v_end=g.v[g.j_end])
         self.search = _TimeSearch(gc, lam_guess)
 
     @classmethod

@@ -156,3 +156,46 @@ def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     assert res.time_s <= 1.1 * t_flat + 1e-6
     fine = res.recost()
     assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * res.traction_energy_J
+
+
+# ------------------------------------------------------ boundary speeds (issue 18 part 2)
+def test_boundary_speeds_default_to_standstill():
+    veh = aalrt.Vehicle.aalrt()
+    seg = PROFILES["constant"]
+    a = optimal_run(veh, seg, running_time_s=90.0, **GRID)
+    b = optimal_run(veh, seg, running_time_s=90.0, v_start=0.0, v_end=0.0, **GRID)
+    assert a.net_energy_J == b.net_energy_J and a.time_s == b.time_s
+    assert a.options["v_start_m_s"] == 0.0 == a.options["v_end_m_s"]
+
+
+def test_boundary_speeds_are_met_and_costed():
+    """A run entered at about 10 m/s and left at about 6 m/s (each the nearest grid speed,
+    with a warning naming it): the path starts and ends there, meets the running time, its
+    mechanical ledger closes with the kinetic-energy change, its re-costing agrees within
+    0.05 %, and the grid's minimum running time is below the standstill-to-standstill one."""
+    veh = aalrt.Vehicle.aalrt()
+    seg = PROFILES["constant"]
+    with pytest.warns(UserWarning, match=r"v_start=10 m/s is not a speed of the grid"):
+        res = optimal_run(veh, seg, running_time_s=80.0, v_start=10.0, v_end=6.0, **GRID)
+    v0, v1 = res.options["v_start_m_s"], res.options["v_end_m_s"]
+    assert abs(v0 - 10.0) <= 0.5 * res.options["dv_m_s"] and abs(v1 - 6.0) <= 0.5 * res.options[
+        "dv_m_s"]
+    st = res.steps
+    assert st.v_start.iloc[0] == pytest.approx(v0) and st.v_end.iloc[-1] == pytest.approx(v1)
+    assert res.time_s <= 80.0 + 1e-6
+    assert abs(res.ledger_residual_J()) <= 1e-9 * res.traction_work_J
+    fine = res.recost()
+    assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * res.traction_energy_J
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t_moving = minimum_running_time(veh, seg, v_start=10.0, v_end=6.0, **GRID)
+    assert t_moving < minimum_running_time(veh, seg, **GRID)
+
+
+@pytest.mark.parametrize("kw", [dict(v_start=-1.0), dict(v_end=float("nan")),
+                                dict(v_start=30.0)])
+def test_boundary_speeds_out_of_range_are_refused(kw):
+    veh = aalrt.Vehicle.aalrt()
+    name = next(iter(kw))
+    with pytest.raises(ValueError, match=rf"{name} must be a speed in \[0, 19.4444\] m/s"):
+        optimal_run(veh, PROFILES["constant"], running_time_s=90.0, **kw, **GRID)

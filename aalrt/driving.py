@@ -3,7 +3,8 @@ position, running-time targets through a Lagrange multiplier on time.
 
 The problem
 -----------
-Drive one run of length L from standstill to standstill in a running time T, minimising
+Drive one run of length L from standstill to standstill (or from ``v_start`` to ``v_end``,
+each the nearest speed of the grid) in a running time T, minimising
 
     J = E_supply - E_used,   E_supply = W_traction / eta_t,
     E_used = E_aux,served + receptivity * (E_el - E_aux,served),
@@ -32,11 +33,31 @@ F < 0 is braking, allowed up to the deceleration limit, met by the electric brak
 ``"wang_rakha"``), the rest by friction; F = 0 within the grid's force resolution is
 coasting, a = 0 is speed holding. The track (``segment.gradient_at``, ``radius_at`` with
 :func:`aalrt.resistance.curve_resistance`, ``speed_limit_at``; the run's constant gradient and
-limit without a profile) is looked up at every step: an edge's track force is its mean over
-the edge, and its speeds stay below the lowest limit on its span. Tunnel resistance is not
-modelled here. Each edge's energy and time are exact for its
-constant-force motion, so the DP is the exact optimum over all trajectories made of such
-edges (``tests/test_driving.py`` checks it against brute force).
+limit without a profile) is cut into sections of constant track at every breakpoint
+(gradient, curvature piece -- a clothoid in pieces of at most 50 m at its mean curve force --,
+tunnel, speed limit: :mod:`aalrt._driving_track`); the distance grid is uniform within each
+section with a node on every breakpoint, and no edge leaves its section, so every edge is
+costed on the track as it is along it (a wheel force that changes sign at a crest falls on
+two edges, traction and braking each at its own efficiency). Tunnel resistance
+(:func:`aalrt.resistance.tunnel_resistance`) is part of the running resistance inside a
+tunnel. A run of consecutive pieces each shorter than :data:`MERGE_STEPS` distance steps (a
+profile sampled every metre) is joined into one section of at least that length, costed by
+the DP on its pieces' mean track force (full traction planned on the largest, the electric
+brake on the smallest, every sub-step feasible on every piece); the result then reports its
+path costed on the pieces as they are, and the DP's own sum in
+``options["dp_net_energy_J"]`` (``options["merged_sections"]`` counts such sections).
+
+Each edge is costed on a speed lattice (:class:`_Lattice`: the speed grid's step cut into
+parts of at most :data:`DV_FINE`, 0.05 m/s): sub-steps are bounded by lattice speeds (every
+lattice interval; forces, limits and powers at each sub-step's mean speed, looked up once
+per lattice speed), and the limit curves are built from lattice pieces of constant rate that
+stay within the limits all along each piece, summed once, so that a curve from v_a to v_b
+costs a difference of two cumulative sums. Every result carries the path re-costed by a fine
+integration (:meth:`DrivingResult.recost`, 0.1 m, the track looked up at each step) beside
+its reported energy (``summary()["recost_diff_pct"]``): within 0.05 % of the traction
+energy on constant, stepped, sampled and smooth profiles (``tests/test_driving_exact.py``,
+``tests/test_driving_recost.py``). The DP is the exact optimum over all trajectories made
+of such edges (``tests/test_driving.py`` checks it against brute force).
 
 Why edges of several steps: with ds = 1 m and dv = 0.05 m/s, one speed step per distance step
 at 19 m/s is an acceleration of v dv / ds = 0.97 m/s^2; coasting (0.02-0.03 m/s^2) and the
@@ -59,9 +80,9 @@ tractive-effort curve up to v_b and then holding v_b, or holding v_a and then br
 deceleration limit down to v_b (the Pontryagin arcs, so the minimum running time is flat-out
 driving to within a fraction of a speed step); and the electric brake at its limit, no
 friction (the arc the regeneration models favour: without it the DP mixes friction notches
-with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on ``N_SUB`` = 4
-sub-steps of each piece (:func:`edge_energy`), so a long edge never exceeds the power limits
-at its fast end.
+with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on every lattice
+sub-step, and traction within the tractive effort is checked at both ends of each sub-step
+too, so a long edge never exceeds the power limits at its fast end.
 
 Running time: the Lagrangian J + lam T is minimised by one DP pass per multiplier lam; the
 first multiplier comes from the same search on a grid 4x coarser in distance and speed
@@ -96,9 +117,20 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ._driving_track import (
+    fine_recost,
+    span_extremes,
+    split_on_track,
+    track_pieces,
+)
 from .blending import electric_brake_limit, regen_power, split_regen
 from .line import Segment
-from .resistance import curve_resistance, grade_resistance, running_resistance
+from .resistance import (
+    curve_resistance,
+    grade_resistance,
+    running_resistance,
+    tunnel_resistance,
+)
 from .traction import tractive_effort
 from .vehicle import Vehicle
 
@@ -133,31 +165,47 @@ at the edge's mean speed alone would let the train exceed its power limits at th
 fast end (by 15 % over a 20 m braking edge from 19 m/s)."""
 
 
-def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity):
-    """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`)."""
+def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,
+                  tunnel_fraction=0.0, check=True, lookups=None):
+    """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`).
+
+    ``lookups``: (running + tunnel resistance [N], tractive effort [N], electric-brake limit
+    capped at M_ef decel_limit [N]) at the steps' mean speeds, precomputed (the costing
+    lattice, :class:`_Lattice`); None: evaluated here."""
     m = vehicle.effective_mass_kg
     vsum = v_a + v_b
     vm = 0.5 * vsum
+    empty = np.asarray(d) <= 0  # a zero-length sub-step (the low-speed split): no effect
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = np.where(vsum > 0, 2 * d / np.where(vsum > 0, vsum, 1.0), np.inf)
-    a = (v_b**2 - v_a**2) / (2 * d)
-    r_b = running_resistance(vm, vehicle)
+        dt = np.where(empty, 0.0, dt)
+        a = np.where(empty, 0.0, (v_b**2 - v_a**2) / (2 * np.where(empty, 1.0, d)))
+    if lookups is None:
+        r_b = running_resistance(vm, vehicle)
+        if vehicle.tunnel_factor != 1.0 and np.any(tunnel_fraction):
+            r_b = r_b + tunnel_resistance(vm, vehicle) * np.asarray(tunnel_fraction,
+                                                                    dtype=float)
+        f_t = tractive_effort(vm, gradient_deg, vehicle)
+    else:
+        r_b, f_t, f_lim = lookups
     force = m * a + r_b + track_force_N
     trac = np.maximum(force, 0.0)
     brake = np.maximum(-force, 0.0)
-    f_t = tractive_effort(vm, gradient_deg, vehicle)
     ok = np.isfinite(dt)
     ok &= (trac <= f_t * (1 + _TOL) + _TOL) & ~((force > 0) & (a > vehicle.accel_limit + _TOL))
     ok &= -a <= vehicle.decel_limit + _TOL
     if vehicle.regen_model == "wang_rakha":
         f_e = brake
     else:
-        f_lim = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle),
-                           m * vehicle.decel_limit)
+        if lookups is None:
+            f_lim = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle),
+                               m * vehicle.decel_limit)
         f_e = np.minimum(brake, f_lim)
     f_f = brake - f_e
     if vehicle.friction_force_N is not None:
         ok &= f_f <= vehicle.friction_force_N * (1 + _TOL)
+    if not check:  # re-costing a given motion: every step counts, feasible or not
+        ok = np.isfinite(dt)
     p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), vehicle)
     dtt = np.where(ok, dt, 0.0)
     aux, line, used_line = split_regen(np.where(ok, p_el, 0.0), vehicle, receptivity)
@@ -168,6 +216,70 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
                 to_line=line * dtt, used=(aux + used_line) * dtt)
 
 
+def _sub_fractions(v_a, v_b, n_sub):
+    """Distance fractions [0 .. 1] of the bounds of an edge's ``n_sub`` sub-steps.
+
+    The mean of equal-distance and equal-speed (equal-time at constant acceleration) bounds:
+    equal distances alone put most of the time of a stop into its last sub-step (v ~ sqrt(s)
+    near standstill), where the electric brake fades and the auxiliaries' share is taken,
+    equal speeds alone put a near-constant-speed edge into one sub-step."""
+    if n_sub == 1:
+        return [0.0, 1.0]
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    den = v_b**2 - v_a**2
+    flat = np.abs(den) <= 1e-12 * np.maximum(v_a**2 + v_b**2, 1e-30)
+    out = []
+    for q in range(n_sub + 1):
+        x = q / n_sub
+        vq = v_a + (v_b - v_a) * x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = np.where(flat, x, (vq**2 - v_a**2) / np.where(flat, 1.0, den))
+        out.append(0.5 * x + 0.5 * g if q not in (0, n_sub) else np.full(np.shape(den), x))
+    return out
+
+
+V_LOW = 3.0
+"""Below this speed an edge is integrated in :data:`N_LOW` equal speed (equal time)
+sub-steps: there the electric brake fades out, and the regenerated power falls through the
+no-load loss and the auxiliaries' draw within a few tenths of a m/s (on a stop, the last
+second's 40 kW of auxiliary supply at stake). [m/s]"""
+N_LOW = 24
+
+
+def _low_fractions(v_a, v_b, n_sub):
+    """Sub-step bounds (distance fractions) of edges reaching below :data:`V_LOW`: ``n_sub``
+    hybrid sub-steps (:func:`_sub_fractions`) above it, :data:`N_LOW` of equal speed below,
+    zero-length where a part is absent (``n_sub + N_LOW`` sub-steps in all)."""
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    den = v_b**2 - v_a**2
+    flat = np.abs(den) <= 1e-12 * np.maximum(v_a**2 + v_b**2, 1e-30)
+    lo, hi = np.minimum(v_a, v_b), np.maximum(v_a, v_b)
+    vc = np.clip(V_LOW, lo, hi)  # the split speed (an end where the edge is on one side)
+
+    def g(x):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(flat, 0.0, (x**2 - v_a**2) / np.where(flat, 1.0, den))
+
+    fc = np.where(flat, np.where(lo < V_LOW, 0.0, 1.0), g(vc))
+    up = v_b >= v_a
+    # accelerating: low part first [0, fc], then the high part [fc, 1]; slowing: reverse
+    low_a, low_b = np.where(up, 0.0, fc), np.where(up, fc, 1.0)
+    high_a, high_b = np.where(up, fc, 0.0), np.where(up, 1.0, fc)
+    v_la, v_lb = np.where(up, v_a, vc), np.where(up, vc, v_b)
+    low = []
+    for q in range(N_LOW + 1):
+        x = q / N_LOW
+        vq = v_la + (v_lb - v_la) * x
+        f = np.where(flat, low_a + (low_b - low_a) * x, g(vq))
+        low.append(np.clip(f, low_a, low_b) if 0 < q < N_LOW else (low_a if q == 0 else low_b))
+    vh_a, vh_b = np.where(up, vc, v_a), np.where(up, v_b, vc)
+    hf = _sub_fractions(vh_a, vh_b, n_sub)
+    high = [high_a + (high_b - high_a) * np.asarray(f) for f in hf]
+    # along the edge: accelerating, the low part then the high one; slowing, the reverse
+    acc, dec = low + high[1:], high + low[1:]
+    return [np.where(up, x, y) for x, y in zip(acc, dec, strict=True)]
+
+
 def _sub_speeds(v_a, v_b, n_sub):
     """Speeds at the ends of ``n_sub`` equal-distance sub-steps of constant acceleration."""
     f = np.linspace(0.0, 1.0, n_sub + 1)
@@ -176,7 +288,8 @@ def _sub_speeds(v_a, v_b, n_sub):
 
 
 def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_N,
-                receptivity: float = 1.0, n_sub: int = N_SUB) -> dict:
+                receptivity: float = 1.0, n_sub: int = N_SUB, *, tunnel_fraction=0.0,
+                check: bool = True, dv_sub: float | None = None) -> dict:
     """Forces, energies and feasibility of moving from ``v_a`` to ``v_b`` over ``length_m``.
 
     Constant acceleration a = (v_b^2 - v_a^2) / (2 d), integrated over ``n_sub`` equal
@@ -198,6 +311,16 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
         Share of the regenerated surplus (after the auxiliaries) the line uses. [-]
     n_sub : int
         Sub-steps (:data:`N_SUB`). [-]
+    tunnel_fraction : numeric
+        Share of the edge inside a tunnel, 0 or 1 on a piece of constant track
+        (:func:`aalrt.resistance.tunnel_resistance` at each sub-step's mean speed). [-]
+    dv_sub : float, optional
+        Largest speed change of a sub-step: an edge changing speed by more gets
+        ceil(|v_b - v_a| / dv_sub) sub-steps (the electric brake's power limit and the
+        regenerated power bend with speed). [m/s]
+    check : bool
+        False: cost the motion as given, whether or not it respects the limits (``ok`` is
+        then only False where the motion never moves). [-]
 
     Returns
     -------
@@ -211,12 +334,46 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
     """
     v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
     d = np.asarray(length_m, dtype=float)
-    speeds = _sub_speeds(v_a, v_b, n_sub)
-    h = d / n_sub
+    if dv_sub is not None and np.ndim(v_a) + np.ndim(v_b) > 0:
+        v_a, v_b = np.broadcast_arrays(v_a, v_b)
+        shape = v_a.shape
+        n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / dv_sub - 1e-9), n_sub).astype(np.int64)
+        # rounded up to n_sub x a power of 2: a few batches (numpy's per-call overhead)
+        n_e = (n_sub * 2 ** np.ceil(np.log2(n_e / n_sub) - 1e-9)).astype(np.int64)
+        groups = np.unique(n_e)
+        if len(groups) > 1:
+            args = [np.broadcast_to(np.asarray(x, dtype=float), shape)
+                    for x in (d, gradient_deg, track_force_N, tunnel_fraction)]
+            out = None
+            for n in groups.tolist():
+                sel = n_e == n
+                e = edge_energy(vehicle, v_a[sel], v_b[sel], args[0][sel], args[1][sel],
+                                args[2][sel], receptivity, n, tunnel_fraction=args[3][sel],
+                                check=check, dv_sub=None)
+                if out is None:
+                    out = {k: np.zeros(shape, dtype=val.dtype) for k, val in e.items()}
+                for k, val in e.items():
+                    out[k][sel] = val
+            return out
+        n_sub = int(groups[0]) if groups.size else n_sub
+    elif dv_sub is not None:
+        n_e = max(int(math.ceil(abs(float(v_b) - float(v_a)) / dv_sub - 1e-9)), n_sub)
+        n_sub = int(n_sub * 2 ** math.ceil(math.log2(n_e / n_sub) - 1e-9))
+    if n_sub > 1 and np.any(np.minimum(v_a, v_b) < V_LOW):
+        frac = _low_fractions(v_a, v_b, n_sub)
+        n_sub = len(frac) - 1
+    else:
+        frac = _sub_fractions(v_a, v_b, n_sub)
+    v2a, v2b = v_a**2, v_b**2
+    speeds = [np.sqrt(np.maximum(v2a + (v2b - v2a) * f, 0.0)) for f in frac]
     out = None
+    forces = ("force", "electric_force", "friction_force")
     for q in range(n_sub):
-        e = _uniform_step(vehicle, speeds[q], speeds[q + 1], h, gradient_deg, track_force_N,
-                          receptivity)
+        w = frac[q + 1] - frac[q]
+        e = _uniform_step(vehicle, speeds[q], speeds[q + 1], d * w,
+                          gradient_deg, track_force_N, receptivity, tunnel_fraction, check)
+        for key in forces:  # distance-weighted means over the sub-steps
+            e[key] = e[key] * w
         if out is None:
             out = e
         else:
@@ -224,8 +381,6 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
             for key, val in e.items():
                 if key != "ok":
                     out[key] = out[key] + val
-    for key in ("force", "electric_force", "friction_force"):
-        out[key] = out[key] / n_sub
     out["accel"] = (v_b**2 - v_a**2) / (2 * d)
     out["v_mean"] = 0.5 * (v_a + v_b)
     out["supply"] = out["traction_work"] / vehicle.transfer_efficiency
@@ -339,8 +494,35 @@ class DrivingResult:
         dke = 0.5 * m * (float(st.v_end.iloc[-1]) ** 2 - float(st.v_start.iloc[0]) ** 2)
         return float(led.traction_work_J - led.drop("traction_work_J").sum() - dke)
 
+    def recost(self, step_m: float = 0.1) -> dict:
+        """The path re-costed by a fine integration of its motion, the track looked up every
+        ``step_m`` (:func:`aalrt._driving_track.fine_recost`): the check of the DP's own
+        costing. Cached for the default step. Returns net, traction and regenerated energy
+        [J] and time [s]."""
+        if step_m == 0.1 and getattr(self, "_recost", None) is not None:
+            return self._recost
+        out = fine_recost(self, step_m)
+        if step_m == 0.1:
+            self._recost = out
+        return out
+
+    @property
+    def recost_net_energy_J(self) -> float:
+        """Net energy of the path re-costed every 0.1 m (:meth:`recost`). [J]"""
+        return self.recost()["net_energy_J"]
+
     def summary(self) -> dict:
+        """One row: the run, the driving, its energies [MJ], and the check of its costing:
+        ``recost_net_MJ`` (the path re-costed every 0.1 m) and ``recost_diff_pct`` (re-costed
+        minus ``net_MJ``, % of the traction supply energy); ``dp_net_MJ``, the sum the DP
+        minimised over its edge tables (equal to ``net_MJ`` but where runs of short track
+        pieces were merged, ``merged_sections`` > 0: there the DP costs its mean track and
+        the result reports the path costed on the pieces); ``time_short_s`` (target minus
+        time where a target was given: > 0 early, < 0 late)."""
         seg = self.segment
+        rc = self.recost()
+        dp_net = self.options.get("dp_net_energy_J", self.net_energy_J)
+        scale = max(abs(self.traction_energy_J), 1.0)
         return dict(run=seg.label, direction=seg.direction, gradient_deg=seg.gradient_deg,
                     length_m=seg.length_m, braking=self.method, v_peak_m_s=self.v_peak,
                     time_s=self.time_s, braking_time_s=self.braking_time_s,
@@ -349,7 +531,11 @@ class DrivingResult:
                     regen_MJ=self.regen_energy_J / 1e6, used_MJ=self.regen_used_J / 1e6,
                     net_MJ=self.net_energy_J / 1e6, receptivity=self.receptivity,
                     regen_model=self.vehicle.regen_model,
-                    gap_bound_kJ=self.options.get("duality_gap_bound_J", 0.0) / 1e3)
+                    gap_bound_kJ=self.options.get("duality_gap_bound_J", 0.0) / 1e3,
+                    dp_net_MJ=dp_net / 1e6, recost_net_MJ=rc["net_energy_J"] / 1e6,
+                    recost_diff_pct=100 * (rc["net_energy_J"] - self.net_energy_J) / scale,
+                    merged_sections=self.options.get("merged_sections", 0),
+                    time_short_s=self.options.get("time_short_s"))
 
     def __repr__(self) -> str:
         return (f"DrivingResult({self.method!r}, {self.segment.label}, time={self.time_s:.1f} s, "
@@ -357,12 +543,14 @@ class DrivingResult:
                 f"regen={self.regen_energy_J / 1e6:.3f} MJ, net={self.net_energy_J / 1e6:.3f} MJ)")
 
 
-def _steps_frame(vehicle, e, s_a, s_b, v_a, v_b, ds_res, dv_res):
-    """Table of a trajectory's edges with regimes (see :data:`REGIMES`)."""
+def _steps_frame(vehicle, e, s_a, s_b, v_a, v_b, ds_res, dv_res, edge_len=None):
+    """Table of a trajectory's edges with regimes (see :data:`REGIMES`); ``edge_len``: the
+    length of the DP edge each row belongs to (a limit curve is many rows)."""
     m = vehicle.effective_mass_kg
     d = s_b - s_a
     # force resolution: one speed step over the edge's length
-    f_res = m * np.maximum(0.5 * (v_a + v_b), dv_res) * dv_res / d
+    f_res = m * np.maximum(0.5 * (v_a + v_b), dv_res) * dv_res / (
+        d if edge_len is None else edge_len)
     force = e["force"]
     regime = np.where(force > 0, "traction", "electric").astype(object)
     regime[(e["friction_force"] > 1e-6 * m)] = "friction"
@@ -391,15 +579,80 @@ def _spans(max_span, dense):
     return sorted(set(ks))
 
 
+MERGE_STEPS = 8
+"""A run of consecutive track pieces each shorter than this many distance steps (a profile
+sampled every metre or so: a smooth hill, a vertical curve) is one section of the DP's grid,
+of at least this length, rather than a section per piece (where no edge could span more than
+one piece and the train could neither coast nor keep its speed on a coarse speed grid:
+issue 18's 305 s minimum on a 103 s hill). The DP costs such a section on its pieces' mean
+track force (full traction planned on the largest, the electric brake on the smallest, so
+the path stays within the limits on every piece); the result's energies are its path
+re-costed exactly on the pieces (:meth:`_Graph.evaluate`), the DP's own sum is
+``options["dp_net_energy_J"]``. [-]"""
+
+
+def _merge_short(bps, min_len, hard):
+    """Section bounds with runs of pieces shorter than ``min_len`` joined into sections of at
+    least ``min_len`` (never across a bound in ``hard``: the speed limits); a lone short
+    piece stays a section of its own (exact). Returns (bounds, merged flag per section)."""
+    lens = np.diff(bps)
+    out, merged = [float(bps[0])], []
+    acc = 0  # pieces in the open group of short pieces
+    bps_start = out[0]  # where the open group starts
+    for q, ln in enumerate(lens.tolist()):
+        b = float(bps[q + 1])
+        start_hard = any(abs(out[-1] - h) < 1e-9 for h in hard)
+        if ln < min_len and acc and out[-1] - bps_start < min_len and not start_hard:
+            out[-1] = b  # extend the open group
+            acc += 1
+            merged[-1] = True
+            continue
+        if ln < min_len:
+            bps_start = out[-1]
+            acc = 1
+        else:
+            acc = 0
+        out.append(b)
+        merged.append(False)
+    return np.asarray(out), np.asarray(merged, dtype=bool)
+
+
 class _Graph:
     """Distance x speed grid, edge set and cost tables of one run (internal)."""
 
-    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span):
+    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, dv_fine=None,
+                 v_start=0.0, v_end=0.0):
         L = float(segment.length_m)
+        self.dv_fine = dv_fine  # the costing lattice's step (None: DV_FINE)
         self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
-        self.N = N = max(int(math.ceil(L / ds - 1e-9)), 1)
-        self.ds = L / N
-        self.s = np.linspace(0.0, L, N + 1)
+        # the distance grid: uniform within each section of constant track (gradient,
+        # curvature piece, tunnel, speed limit), with a node on every breakpoint, so that
+        # no edge crosses a change of the track and each is costed exactly
+        tp = self.track = track_pieces(segment, vehicle)
+        prof = getattr(segment, "profile", None)
+        bps = np.r_[tp.start, L]
+        if prof is not None:
+            bps = np.r_[bps, prof.speed_limit[:, 0]]
+        bps = np.unique(np.clip(bps, 0.0, L))
+        bps = bps[np.r_[True, np.diff(bps) > 1e-6]]
+        bps[-1] = L
+        if len(bps) < 2:
+            bps = np.array([0.0, L])
+        hard = {0.0, L}
+        if prof is not None:
+            hard |= {float(x) for x in np.clip(prof.speed_limit[:, 0], 0.0, L)}
+        bps, self.merged = _merge_short(bps, MERGE_STEPS * ds, hard)
+        n_cells = np.maximum(np.ceil(np.diff(bps) / ds - 1e-9), 1).astype(np.int64)
+        nodes = [np.array([0.0])]
+        for a_, b_, n_ in zip(bps[:-1], bps[1:], n_cells, strict=True):
+            nodes.append(np.linspace(a_, b_, n_ + 1)[1:])
+        self.s = np.concatenate(nodes)
+        self.N = N = len(self.s) - 1
+        self.ds = L / N  # the mean step (the grid's nominal resolution)
+        self.section = np.repeat(np.arange(len(n_cells)), n_cells)  # of each stage
+        ends = np.cumsum(n_cells)
+        self.remaining = ends[self.section] - np.arange(N)  # cells to the section's end
+        self.section_ds = np.diff(bps) / n_cells
         mid = 0.5 * (self.s[:-1] + self.s[1:])
         grad_mid, lim_mid, rad_mid = _track(segment, mid)
         _, lim_node, _ = _track(segment, self.s)
@@ -414,8 +667,10 @@ class _Graph:
         self.J = J = n_dv + 1
         self.v = np.arange(J) * dv
         self.node_ok = self.v[None, :] <= lim[:, None] + 1e-9  # (N+1, J)
-        self.node_ok[0, 1:] = False
-        self.node_ok[N, 1:] = False
+        # the boundary speeds: the grid speeds nearest v_start and v_end (0: standstill)
+        self.j_start, self.j_end = (min(int(round(x / dv)), J - 1) for x in (v_start, v_end))
+        self.node_ok[0, :] = np.arange(J) == self.j_start
+        self.node_ok[N, :] = self.node_ok[N] & (np.arange(J) == self.j_end)
         m = vehicle.effective_mass_kg
         track_force = grade_resistance(grad_mid, vehicle) + _curve_force(rad_mid, vehicle)
         self.grad_mid, self.track_force_mid = grad_mid, np.asarray(track_force, dtype=float)
@@ -453,32 +708,40 @@ class _Graph:
         # (c) the limit curves over d speed steps (a geometric set of d): full traction
         # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
+        # (the curves' distances from the costing lattice, as the tables cost them)
+        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
+        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
+                   for tf_ in {tf_min, tf_max}}
+        mv = lat_fav.mv
+
+        def curve_dist(cv, p_a, p_b, bad="B"):  # inf where the curve cannot make the change
+            lo_, hi_ = np.minimum(p_a, p_b), np.maximum(p_a, p_b)
+            return np.where(cv[bad][hi_] == cv[bad][lo_], cv["D"][hi_] - cv["D"][lo_], np.inf)
+
         for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
             j_idx = jj[jj + d_ < J]
             if j_idx.size:
-                _, dists = _traction_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                           tf_min)
-                add(j_idx, np.sum(dists, axis=0), d_)
-                if vehicle.regen_model != "wang_rakha" and tf_min < 0:  # gaining speed
-                    _, ed = _brake_curve(vehicle, self.v[j_idx], self.v[j_idx + d_], g_fav,
-                                         tf_min)  # under the full electric brake
-                    add(j_idx, np.sum(ed, axis=0), d_)
+                add(j_idx, curve_dist(lat_fav.trac, j_idx * mv, (j_idx + d_) * mv), d_)
+                if lat_fav.el is not None and tf_min < 0:  # gaining speed under the brake
+                    add(j_idx, curve_dist(lat_fav.el, j_idx * mv, (j_idx + d_) * mv,
+                                          "bad_up"), d_)
             j_idx = jj[jj - d_ >= 0]
             if j_idx.size:
                 va_, vb_ = self.v[j_idx], self.v[j_idx - d_]
                 add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
-                if vehicle.regen_model != "wang_rakha":
-                    for tf_ in {tf_min, tf_max}:
-                        _, ed = _brake_curve(vehicle, va_, vb_, g_brk, tf_)
-                        add(j_idx, np.sum(ed, axis=0), -d_)
+                for lb in lat_brk.values():
+                    if lb.el is not None:
+                        add(j_idx, curve_dist(lb.el, j_idx * mv, (j_idx - d_) * mv,
+                                              "bad_dn"), -d_)
 
         slow = _spans(max_span, 12)
+        ds_reach = float(np.max(self.section_ds))
         edges = []
         for j in range(J):
             va = self.v[j]
             # (a) every speed step within reach over one distance step
-            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * self.ds) / dv)), J - 1) - j
-            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * self.ds, 0.0)) / dv))
+            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * ds_reach) / dv)), J - 1) - j
+            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * ds_reach, 0.0)) / dv))
             row = [(1, d) for d in range(-max(lo, 0), max(hi, 0) + 1)]
             for k in slow:  # (d) one speed step over k distance steps: the slow rates
                 row += [(k, d) for d in (1, -1) if 0 <= j + d < J]
@@ -507,48 +770,53 @@ class _Graph:
         self.kmax = int(K.max())
         self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
 
-        # ---- track over each edge span: mean track force and gradient, per start node
-        pad = self.kmax
-        tf = np.r_[self.track_force_mid, np.full(pad, self.track_force_mid[-1])]
-        gr = np.r_[grad_mid, np.full(pad, grad_mid[-1])]
-        ctf, cgr = np.r_[0.0, np.cumsum(tf)], np.r_[0.0, np.cumsum(gr)]
-        ks = np.arange(1, self.kmax + 1)
-        i = np.arange(N)[:, None]
-        span_tf = (ctf[i + ks] - ctf[i]) / ks  # (N, kmax)
-        span_gr = (cgr[i + ks] - cgr[i]) / ks
-        # the lowest speed limit over each edge's span (its nodes, and the steps between)
-        lim_pad = np.r_[np.minimum(lim, self.v_top), np.full(pad, self.v_top)]
-        span_lim = np.empty((N, self.kmax))
-        run_min = lim_pad[:N].copy()
-        for k in range(1, self.kmax + 1):
-            run_min = np.minimum(run_min, lim_pad[k:k + N])
-            span_lim[:, k - 1] = run_min
-        key = np.round(np.c_[span_tf, span_gr * 1e3, span_lim], 6)
-        if np.all(key == key[0]):  # a constant track (the rows of Table A.1): one table
-            uniq, self.row_of_stage = key[:1], np.zeros(N, dtype=np.int64)
-        else:
-            uniq, self.row_of_stage = np.unique(key, axis=0, return_inverse=True)
-            self.row_of_stage = self.row_of_stage.ravel()
-        self.tables = []  # per unique track row: (cost [J], time [s]) of shape (J, E)
-        va = np.broadcast_to(self.v[:, None], (J, E))
-        vb = self.v[np.clip(np.arange(J)[:, None] + D, 0, J - 1)]
-        d = K * self.ds
-        for u in range(uniq.shape[0]):
-            kx = self.kmax
-            tf_u, gr_u = uniq[u, :kx], uniq[u, kx:2 * kx] / 1e3
-            lim_u = uniq[u, 2 * kx:]
-            # an edge stays below the lowest limit on its span (its speed lies between its ends)
-            under = np.maximum(va, vb) <= lim_u[K - 1] + 1e-6
-            sel = np.flatnonzero(valid & under)  # cost only the valid edges
-            parts = _edge_tables(vehicle, va.ravel()[sel], vb.ravel()[sel], d.ravel()[sel],
-                                 gr_u[K - 1].ravel()[sel], tf_u[K - 1].ravel()[sel],
-                                 receptivity, np.ones(sel.size, dtype=bool))
-            table = []
-            for c_, t_ in parts:
-                cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
-                cf[sel], tf_full[sel] = c_, t_
-                table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
-            self.tables.append(table)
+        # ---- cost tables: one per distinct section (its step, track and none crossing it)
+        sel = np.flatnonzero(valid)
+        keys, self.tables, self.table_track = {}, [], []
+        lattices, geom = {}, None
+        ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
+        jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
+        sec_row = np.empty(len(n_cells), dtype=np.int64)
+        for q in range(len(n_cells)):
+            if self.merged[q]:  # a run of short pieces: the costing lattice of its mix
+                lo_ = int(tp.index(bps[q] + 1e-9))
+                hi_ = int(tp.index(bps[q + 1] - 1e-9))
+                sl = slice(lo_, hi_ + 1)
+                wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
+                f_ = tp.force[sl]
+                g_ = tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))]
+                tkey = (round(float(np.average(f_, weights=wt)), 6), round(float(g_), 9),
+                        float(np.average(tp.tunnel[sl], weights=wt)),
+                        round(float(f_.max()), 6), round(float(f_.min()), 6))
+            else:
+                p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
+                tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
+                        float(tp.tunnel[p0]))
+            key = (round(float(self.section_ds[q]), 9),) + tkey
+            if key not in keys:
+                keys[key] = len(self.tables)
+                if tkey not in lattices:
+                    lattices[tkey] = _Lattice(vehicle, dv, J, tkey[1], tkey[0], tkey[2],
+                                              receptivity, *tkey[3:], dv_fine=dv_fine)
+                lat = lattices[tkey]
+                self.table_track.append((lat, float(self.section_ds[q])))
+                d = (K * self.section_ds[q]).ravel()[sel]
+                if geom is None:
+                    geom = lat.geometry(ja * lat.mv, jb * lat.mv)
+                parts = lat.tables(ja, jb, d, geom=geom)
+                table = []
+                for c_, t_ in parts:
+                    cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
+                    cf[sel], tf_full[sel] = c_, t_
+                    table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
+                self.tables.append(table)
+            sec_row[q] = keys[key]
+        self.row_of_stage = sec_row[self.section]
+        # edges that would leave their section (near its end): masked in every pass
+        self.cut = {}  # remaining cells r < kmax -> per block, K > r
+        for r_ in np.unique(self.remaining[self.remaining < self.kmax]).tolist():
+            self.cut[r_] = [np.ascontiguousarray(K[a_:b_, :w] > r_)
+                            for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
         self.kept = None  # the tables of a pass solved with keep=True (deviations)
 
     def solve(self, lam, w_energy=1.0, keep=False):
@@ -558,7 +826,7 @@ class _Graph:
         function, the policy and the policy's time-to-go for :meth:`deviations`."""
         N, J = self.N, self.J
         V = np.full((N + 1 + self.kmax) * J, np.inf)
-        V[N * J] = 0.0
+        V[N * J + self.j_end] = 0.0
         W, fast = [], []
         for table in self.tables:  # the best realisation of each edge at this multiplier
             ws = np.stack([w_energy * c + lam * t if lam else w_energy * c for c, t in table])
@@ -574,16 +842,20 @@ class _Graph:
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
                            [np.ascontiguousarray(t[a:b, :w]) for t in W],
                            np.arange(b - a) * w))
+        rem, cut = self.remaining, self.cut
         for i in range(N - 1, -1, -1):
             base = i * J
-            for a, b, off, Wb, flat in blocks:
+            masks = cut.get(int(rem[i]))
+            for q, (a, b, off, Wb, flat) in enumerate(blocks):
                 cand = Wb[rows[i]] + V[base + off]
+                if masks is not None:
+                    cand[masks[q]] = np.inf
                 arg = cand.argmin(axis=1)
                 V[base + a:base + b] = cand.ravel()[flat + arg]
                 choice[i, a:b] = arg
             if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
                 V[base:base + J][~ok[i]] = np.inf
-        obj = V[0]
+        obj = V[self.j_start]
         if not np.isfinite(obj):
             raise ValueError(
                 f"no feasible trajectory for run {self.segment.label} on the grid "
@@ -594,7 +866,7 @@ class _Graph:
                   for table, f in zip(self.tables, fast, strict=True)]
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
-            tpol[N * J] = 0.0
+            tpol[N * J + self.j_end] = 0.0
             jj = np.arange(J)
             for i in range(N - 1, -1, -1):
                 e = choice[i]
@@ -602,7 +874,7 @@ class _Graph:
                 tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
             self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=np.stack(W),
                              T=np.stack(tt), tpol=tpol)
-        path, i, j = [], 0, 0
+        path, i, j = [], 0, self.j_start
         while i < N:
             e = int(choice[i, j])
             k, d = int(self.K[j, e]), int(self.D[j, e])
@@ -643,7 +915,8 @@ class _Graph:
                 nxt = np.minimum((In[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
                 lag = F[:, None] + Wst[r, Jn, :] + V[nxt]
                 tim = tp[:, None] + Tst[r, Jn, :] + tpol[nxt]
-                ok = self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                ok = (self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                      & (Kn <= self.remaining[In][:, None]))
                 if not ok.any():
                     break
                 cost = np.full(lag.shape, np.inf)
@@ -666,38 +939,32 @@ class _Graph:
         return path, best[1]
 
     def evaluate(self, path):
-        """Exact energies and regimes of a path (the track looked up again along it)."""
-        p = np.asarray(path, dtype=np.int64)
-        i, j, k, d, fast = p.T
-        s_a, s_b = self.s[i], self.s[i + k]
-        ctf = np.r_[0.0, np.cumsum(self.track_force_mid)]
-        cgr = np.r_[0.0, np.cumsum(self.grad_mid)]
-        tf = (ctf[i + k] - ctf[i]) / k
-        gr = (cgr[i + k] - cgr[i]) / k
-        v_a, v_b = self.v[j], self.v[j + d]
-        pieces, _ = _edge_pieces(self.vehicle, v_a, v_b, s_b - s_a, gr, tf, fast)
-        n_edges = len(i)
-        cols = []
-        for n, (sa, sb, va, vb, n_sub) in enumerate(pieces):
-            cols.append((np.arange(n_edges), np.full(n_edges, n), s_a + sa, s_a + sb, va, vb,
-                         gr, tf, np.full(n_edges, n_sub)))
-        cat = [np.concatenate([c[q] for c in cols]) for q in range(9)]
-        order = np.lexsort((cat[1], cat[0]))  # by edge, then piece
-        o = order[(cat[3] - cat[2])[order] > 1e-9]
-        sa, sb, va, vb, gg, tt, ns = (x[o] for x in cat[2:])
-        parts = {}
-        for n_sub in np.unique(ns):
-            sel = ns == n_sub
-            parts[int(n_sub)] = (sel, edge_energy(self.vehicle, va[sel], vb[sel],
-                                                  sb[sel] - sa[sel], gg[sel], tt[sel],
-                                                  self.receptivity, n_sub=int(n_sub)))
-        e = {}
-        for key in next(iter(parts.values()))[1]:
-            arr = np.zeros(len(sa), dtype=bool if key == "ok" else float)
-            for sel, ep in parts.values():
-                arr[sel] = ep[key]
-            e[key] = arr
-        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv)
+        """Energies and regimes of a path, piece by piece along the track (the same costing
+        as the tables: :func:`_edge_tables_on_track`)."""
+        sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
+        for i, j, k, d, mode in path:
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            rows = lat.rows(j, j + d, k * ds_sec, mode)
+            s0 = float(self.s[i])
+            elen += [k * ds_sec] * len(rows)
+            for n, (a, b, u, x, e) in enumerate(rows):
+                sa.append(s0 + a)
+                sb.append(float(self.s[i + k]) if n == len(rows) - 1 else s0 + b)
+                va.append(u)
+                vb.append(x)
+                parts.append(e)
+                approx.append(lat.approx)
+        sa, sb, va, vb = (np.asarray(x, dtype=float) for x in (sa, sb, va, vb))
+        e = {key: np.array([p[key] for p in parts], dtype=float) for key in parts[0]}
+        approx = np.asarray(approx, dtype=bool)
+        if approx.any():  # rows in merged sections: re-costed on the pieces as they are
+            ex = _exact_rows(self.vehicle, self.track, sa[approx], sb[approx], va[approx],
+                             vb[approx], self.receptivity)
+            for key in e:
+                e[key][approx] = ex[key]
+        e["accel"] = (vb**2 - va**2) / (2 * (sb - sa))
+        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv,
+                               np.asarray(elen))
 
     def totals(self, path):
         """(time [s], cost [J]) of a path, summed from the edge tables (the numbers the DP
@@ -711,50 +978,78 @@ class _Graph:
         return t, c
 
 
-def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
-    """Full traction from v_a up to v_b: sub-step speeds, rates and distances.
+DV_CURVE = 0.5
+"""Speed step of the pieces of a limit curve (:func:`_traction_curve`, :func:`_brake_curve`).
+[m/s]"""
 
-    ``N_SUB`` sub-steps of equal v^2 increment, each at the full rate of its mean speed,
-    a_q = min(accel_limit, (F_T - R_b - R_track) / M_ef) (the tractive-effort curve followed,
-    not a constant rate). Returns (speeds, distances); a distance is inf where a_q <= 0.
+
+def _curve_speeds(v_a, v_b, coarse=False):
+    """Equal speed steps of at most :data:`DV_CURVE` (at least ``N_SUB``) from v_a to v_b
+    (``coarse``: ``N_SUB`` steps, for the edge set's spans only)."""
+    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
+    if coarse:
+        return [v_a + (v_b - v_a) * (q / N_SUB) for q in range(N_SUB + 1)]
+    # per edge: its own number of pieces (the same whatever the batch), padded with
+    # zero-length pieces at v_b up to the batch's largest
+    n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / DV_CURVE - 1e-9), N_SUB)
+    n = int(np.max(n_e)) if np.size(n_e) else N_SUB
+    return [np.where(q >= n_e, v_b, v_a + (v_b - v_a) * (q / n_e)) for q in range(n + 1)]
+
+
+def _lowest(fun, u, w):
+    """The lowest of fun at u, w and their mean (a piece's bound on a limit)."""
+    return np.minimum(np.minimum(fun(u), fun(w)), fun(0.5 * (u + w)))
+
+
+def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
+    """Full traction from v_a up to v_b: piece speeds and distances.
+
+    Pieces of equal speed steps (:func:`_curve_speeds`), each at constant acceleration
+    a_q = min(accel_limit, lowest (F_T - R_b - R_track) / M_ef over the piece) (its ends and
+    mean speed): the tractive-effort curve followed, never exceeded inside a piece. Returns
+    (speeds, distances); a distance is inf where a_q <= 0.
     """
     m = vehicle.effective_mass_kg
-    speeds = _sub_speeds(v_a, v_b, N_SUB)
+    speeds = _curve_speeds(v_a, v_b, coarse)
     dists = []
-    for q in range(N_SUB):
+    for q in range(len(speeds) - 1):
         u, w = speeds[q], speeds[q + 1]
-        vm = 0.5 * (u + w)
-        f_t = tractive_effort(vm, gradient_deg, vehicle)
-        a_q = np.minimum(vehicle.accel_limit,
-                         (f_t - running_resistance(vm, vehicle) - track_force_N) / m)
+        spare = _lowest(lambda x: tractive_effort(x, gradient_deg, vehicle)
+                        - _resistance(x, vehicle, tunnel), u, w)
+        a_q = np.minimum(vehicle.accel_limit, (spare - track_force_N) / m)
         with np.errstate(divide="ignore", invalid="ignore"):
             dists.append(np.where(a_q > 0, (w**2 - u**2) / (2 * np.where(a_q > 0, a_q, 1.0)),
-                                  np.inf))
+                                  np.where(w == u, 0.0, np.inf)))
     return speeds, dists
 
 
-def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N):
-    """Full electric braking from v_a down to v_b: sub-step speeds and distances.
+def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
+    """Full electric braking from v_a to v_b: piece speeds and distances.
 
-    ``N_SUB`` sub-steps of equal v^2 decrement, each at the rate of the electric brake's limit
-    at its mean speed, a_q = min(decel_limit, (F_e,max + R_b + R_track) / M_ef) with
+    Pieces of equal speed steps (:func:`_curve_speeds`), each at the constant rate
+    a_q = min(decel_limit, lowest (F_e,max + R_b + R_track) / M_ef over the piece) with
     F_e,max = :func:`aalrt.blending.electric_brake_limit` (capped at M_ef ``decel_limit``): the
-    power-limited electric brake followed, no friction. On a descent steeper than the brake
-    can hold (a_q < 0) the train gains speed under it: v_b > v_a. Returns (speeds,
-    distances); a distance is inf where a_q has the wrong sign for the change.
+    power-limited electric brake followed, no friction anywhere inside a piece. On a descent
+    steeper than the brake can hold (a_q < 0) the train gains speed under it: v_b > v_a.
+    Returns (speeds, distances); a distance is inf where a_q has the wrong sign.
     """
     m = vehicle.effective_mass_kg
-    speeds = _sub_speeds(v_a, v_b, N_SUB)
+    speeds = _curve_speeds(v_a, v_b, coarse)
     dists = []
-    for q in range(N_SUB):
+
+    def hold(x):
+        f_e = np.minimum(electric_brake_limit(x, gradient_deg, vehicle), m * vehicle.decel_limit)
+        return f_e + _resistance(x, vehicle, tunnel)
+
+    for q in range(len(speeds) - 1):
         u, w = speeds[q], speeds[q + 1]
-        vm = 0.5 * (u + w)
-        f_e = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle), m * vehicle.decel_limit)
-        a_q = np.minimum(vehicle.decel_limit,
-                         (f_e + running_resistance(vm, vehicle) + track_force_N) / m)
+        # the brake needed, M_ef a_q - R_b(v) - R_track, stays within F_e,max(v) all along
+        # the piece (slowing, or gaining speed with a_q < 0) where a_q takes the lowest
+        # F_e,max + R_b over it
+        a_q = np.minimum(vehicle.decel_limit, (_lowest(hold, u, w) + track_force_N) / m)
         with np.errstate(divide="ignore", invalid="ignore"):
             x = (u**2 - w**2) / (2 * np.where(a_q != 0, a_q, 1.0))
-        dists.append(np.where((a_q != 0) & (x > 0), x, np.inf))
+        dists.append(np.where((a_q != 0) & (x > 0), x, np.where(w == u, 0.0, np.inf)))
     return speeds, dists
 
 
@@ -765,7 +1060,15 @@ braking at the deceleration limit); braking along the electric brake's limit (ho
 then the electric brake at its power/adhesion limit down to v_b, no friction)."""
 
 
-def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
+def _resistance(vm, vehicle, tunnel):
+    """Running resistance plus the tunnel's extra at speeds vm (tunnel: 0..1). [N]"""
+    r = running_resistance(vm, vehicle)
+    if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
+        r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
+    return r
+
+
+def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode, tunnel=0.0):
     """Pieces of edges: list of (s_start, s_end, v_start, v_end, n_sub), relative to each
     edge's start, zero-length pieces included (callers drop them).
 
@@ -783,14 +1086,32 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     gr = np.broadcast_to(gradient_deg, v_a.shape).astype(float)
     tf = np.broadcast_to(track_force_N, v_a.shape).astype(float)
     up, down = v_b > v_a, v_b < v_a
-    speeds, dists = _traction_curve(vehicle, v_a, np.where(up, v_b, v_a), gr, tf)
+    tn = np.broadcast_to(tunnel, v_a.shape).astype(float)
+    def on(subset, curve, v_to):
+        """A limit curve on the edges of ``subset`` only (speeds and distances per piece,
+        full-size: v_a and inf elsewhere)."""
+        idx = np.flatnonzero(subset)
+        if not idx.size:
+            return [v_a, v_a], [np.full(v_a.shape, np.inf)]
+        sp, di = curve(vehicle, v_a[idx], v_to[idx], gr[idx], tf[idx], tn[idx])
+        speeds, dists = [], []
+        for x in sp:
+            full = v_a.copy()
+            full[idx] = x
+            speeds.append(full)
+        for x in di:
+            full = np.full(v_a.shape, np.inf)
+            full[idx] = x
+            dists.append(full)
+        return speeds, dists
+
+    speeds, dists = on(up & (mode == 1), _traction_curve, v_b)
     d_up = np.sum(dists, axis=0)
     d_dn = (v_a**2 - v_b**2) / (2 * vehicle.decel_limit)
     el = (mode == 2) & (up | down)
-    if vehicle.regen_model == "wang_rakha" or not np.any(el):
-        e_speeds, e_dists = _sub_speeds(v_a, v_a, N_SUB), [np.full(v_a.shape, np.inf)] * N_SUB
-    else:
-        e_speeds, e_dists = _brake_curve(vehicle, v_a, v_b, gr, tf)
+    if vehicle.regen_model == "wang_rakha":
+        el = np.zeros_like(el)
+    e_speeds, e_dists = on(el, _brake_curve, v_b)
     d_el = np.sum(e_dists, axis=0)
     d_lim = np.where(up & (mode == 1), d_up,
                      np.where(down & (mode == 1), d_dn, np.where(el, d_el, np.inf)))
@@ -812,7 +1133,7 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     # accelerating: the traction curve, then hold v_b
     tr_up = use & up & (mode == 1)
     pos = zero.copy()
-    for q in range(N_SUB):
+    for q in range(len(dists)):
         length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
         pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
         pos = pos + length
@@ -821,45 +1142,507 @@ def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode):
     # under the brake on a descent)
     el_any = el_dn | el_up
     pos = hold_end.copy()
-    for q in range(N_SUB):
+    for q in range(len(e_dists)):
         length = np.where(el_any, np.where(np.isfinite(e_dists[q]), e_dists[q], 0.0), 0.0)
-        end = np.where(el_dn & (q == N_SUB - 1), d, pos + length)  # close on the node
+        end = np.where(el_dn & (q == len(e_dists) - 1), d, pos + length)  # close on the node
         pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
         pos = end
     pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, 1))
     return pieces, ok
 
 
-def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid):
-    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` (inf where
-    infeasible): a list of three (cost [J], time [s]) pairs."""
-    va, vb, d = (np.asarray(x, dtype=float) for x in (va, vb, d))
-    gr = np.broadcast_to(np.asarray(gradient_deg, dtype=float), va.shape)
-    tf = np.broadcast_to(np.asarray(track_force_N, dtype=float), va.shape)
-    e = edge_energy(vehicle, va, vb, d, gr, tf, receptivity)
-    ok = e["ok"] & valid
-    out = [(np.where(ok, e["cost"], np.inf), np.where(ok, e["dt"], np.inf))]
-    for mode in (1, 2):
-        c2, t2 = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
-        sub = np.flatnonzero(valid & (vb != va))
-        if sub.size:
-            pieces, ok2 = _edge_pieces(vehicle, va[sub], vb[sub], d[sub], gr[sub], tf[sub],
-                                       mode)
-            cs, ts = np.zeros(sub.size), np.zeros(sub.size)
-            for sa, sb, xa, xb, n_sub in pieces:
-                length = sb - sa
-                has = np.flatnonzero((length > 1e-9) & ok2)
-                if not has.size:
-                    continue
-                ep = edge_energy(vehicle, xa[has], xb[has], length[has], gr[sub][has],
-                                 tf[sub][has], receptivity, n_sub=n_sub)
-                ok2[has] &= ep["ok"]
-                cs[has] += np.where(ep["ok"], ep["cost"], 0.0)
-                ts[has] += np.where(ep["ok"], ep["dt"], 0.0)
-            c2[sub] = np.where(ok2, cs, np.inf)
-            t2[sub] = np.where(ok2, ts, np.inf)
-        out.append((c2, t2))
+DV_SUB = 1.0
+"""Largest speed change of one sub-step in the DP's costing (:func:`edge_energy`'s
+``dv_sub``): with it, edges agree with a 0.1 m integration of the same motion to < 0.01 %
+of the run's traction energy on the thesis's runs. [m/s]"""
+
+
+def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
+    """Energies of motions (v^2 linear in s from (sa, va) to (sb, vb)) on the track ``tp``
+    as it is: each cut at the track's breakpoints (:func:`split_on_track`), every part costed
+    by :func:`edge_energy` with its own track force, gradient and tunnel (sub-steps of at
+    most :data:`DV_SUB`, :data:`N_LOW` below :data:`V_LOW`), summed per motion; forces are
+    distance means. Costs the motion as given (``check=False``)."""
+    parent, pa, pb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, va, vb,
+                                                            np.full(sa.size, N_SUB))
+    out = {key: np.zeros(sa.size) for key in _ENERGY_KEYS + ("force", "electric_force",
+                                                              "friction_force")}
+    e = edge_energy(vehicle, xa, xb, pb - pa, gr, tf, receptivity, n_sub=N_SUB,
+                    tunnel_fraction=tn, check=False, dv_sub=DV_SUB)
+    for key in _ENERGY_KEYS:
+        np.add.at(out[key], parent, e[key])
+    for key in ("force", "electric_force", "friction_force"):
+        np.add.at(out[key], parent, e[key] * (pb - pa))
+        out[key] /= np.where(sb > sa, sb - sa, 1.0)
     return out
+
+
+def _cost_on_track(vehicle, tp, s0, va, vb, d, mode, receptivity, parts=False, pieces=None):
+    """Cost of edges driven under realisation ``mode`` (:data:`REALISATIONS`, per edge),
+    each edge starting at s0 on the track ``tp`` (:class:`TrackPieces`).
+
+    The realisation's motion (:func:`_edge_pieces`; the limit curves computed with the
+    largest track force on the edge's span for full traction and the smallest for the
+    electric brake, so that the curve is within the limits all along) is split at the
+    track's breakpoints (:func:`aalrt._driving_track.split_on_track`) and each part is
+    costed by :func:`edge_energy` with its own track force, gradient and tunnel.
+    ``pieces``: the index of one piece of track that holds every edge (a constant window).
+
+    Returns (ok, cost [J], time [s]) per edge, or with ``parts`` the energies of every part
+    and its (s_start, s_end, v_start, v_end), in order along the path.
+    """
+    va, vb, d, s0 = (np.asarray(x, dtype=float) for x in (va, vb, d, s0))
+    mode = np.broadcast_to(np.asarray(mode), va.shape)
+    if pieces is not None:
+        f, g, u = tp.force[pieces], tp.gradient[pieces], tp.tunnel[pieces]
+        fmax = fmin = np.full(va.shape, f)
+        gmax = gmin = np.full(va.shape, g)
+        umax = umin = np.full(va.shape, u)
+    else:
+        fmax, gmax, umax, fmin, gmin, umin = span_extremes(tp, s0, s0 + d)
+    el = mode == 2
+    pcs, ok = _edge_pieces(vehicle, va, vb, d, np.where(el, gmin, gmax),
+                           np.where(el, fmin, fmax), mode, np.where(el, umin, umax))
+    ok = ok | (mode == 0)
+    n_e = va.size
+    cols = [[] for _ in range(7)]
+    for n, (sa, sb, xa, xb, n_sub) in enumerate(pcs):
+        has = np.flatnonzero(sb - sa > 1e-9)
+        for c, x in zip(cols, (has, np.full(has.size, n), s0[has] + sa[has], s0[has] + sb[has],
+                               xa[has], xb[has], np.full(has.size, n_sub)), strict=True):
+            c.append(x)
+    edge, piece, sa, sb, xa, xb, ns = (np.concatenate(c) for c in cols)
+    if pieces is not None:  # one piece of track: nothing to split
+        parent = np.arange(edge.size)
+        tf = np.full(edge.size, tp.force[pieces])
+        gr = np.full(edge.size, tp.gradient[pieces])
+        tn = np.full(edge.size, tp.tunnel[pieces])
+    else:
+        parent, sa, sb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, xa, xb, ns)
+    edge, piece = edge[parent], piece[parent]
+    order = np.lexsort((np.arange(edge.size), piece, edge))
+    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[order] for x in (edge, sa, sb, xa, xb, ns, tf,
+                                                              gr, tn))
+    keep = sb - sa > 1e-9
+    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[keep] for x in (edge, sa, sb, xa, xb, ns, tf,
+                                                             gr, tn))
+    e = None
+    for n_sub in np.unique(ns).tolist():
+        sel = ns == n_sub
+        ep = edge_energy(vehicle, xa[sel], xb[sel], sb[sel] - sa[sel], gr[sel], tf[sel],
+                         receptivity, n_sub=int(n_sub), tunnel_fraction=tn[sel],
+                         dv_sub=DV_SUB)
+        if e is None:
+            e = {key: np.zeros(sa.size, dtype=val.dtype) for key, val in ep.items()}
+        for key, val in ep.items():
+            e[key][sel] = val
+    if parts:
+        return e, sa, sb, xa, xb
+    bad = np.zeros(n_e, dtype=bool)
+    np.logical_or.at(bad, edge, ~e["ok"])
+    ok = ok & ~bad
+    cost, time = np.zeros(n_e), np.zeros(n_e)
+    np.add.at(cost, edge, np.where(e["ok"], e["cost"], 0.0))
+    np.add.at(time, edge, np.where(e["ok"], e["dt"], 0.0))
+    return ok, np.where(ok, cost, np.inf), np.where(ok, time, np.inf)
+
+
+def _edge_tables_on_track(vehicle, tp, s0, va, vb, d, receptivity, pieces=None):
+    """(cost [J], time [s]) of every edge under each realisation of :data:`REALISATIONS` (inf
+    where infeasible), each edge from s0 on the track ``tp``: three (cost, time) pairs."""
+    out = []
+    for mode in (0, 1, 2):
+        sub = np.arange(va.size) if mode == 0 else np.flatnonzero(vb != va)
+        c, t = np.full(va.size, np.inf), np.full(va.size, np.inf)
+        if sub.size:
+            _ok, c[sub], t[sub] = _cost_on_track(vehicle, tp, s0[sub], va[sub], vb[sub],
+                                                 d[sub], mode, receptivity, pieces=pieces)
+        out.append((c, t))
+    return out
+
+
+def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid, *,
+                 dv):
+    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` on a
+    constant track (gradient, track force) (inf where infeasible or not ``valid``), costed on
+    the lattice of the speed grid of step ``dv`` (:class:`_Lattice`; the speeds must be on
+    that grid): a list of three (cost [J], time [s]) pairs."""
+    va, vb, d = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (va, vb, d))
+    va, vb, d = np.broadcast_arrays(va, vb, d)
+    valid = np.broadcast_to(np.asarray(valid, dtype=bool), va.shape)
+    ja, jb = np.rint(va / dv).astype(np.int64), np.rint(vb / dv).astype(np.int64)
+    if not (np.allclose(ja * dv, va, atol=1e-9) and np.allclose(jb * dv, vb, atol=1e-9)):
+        raise ValueError(f"speeds must lie on the grid of step dv={dv:g} m/s")
+    lat = _Lattice(vehicle, dv, int(max(ja.max(), jb.max())) + 2,
+                   float(np.mean(gradient_deg)), float(np.mean(track_force_N)), 0.0,
+                   receptivity)
+    sel = np.flatnonzero(valid)
+    out = []
+    for c_, t_ in lat.tables(ja[sel], jb[sel], d[sel]):
+        c, t = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
+        c[sel], t[sel] = c_, t_
+        out.append((c, t))
+    return out
+
+
+# ----------------------------------------------------------- the costing lattice
+DV_FINE = 0.05
+"""Largest speed step of the costing lattice (:class:`_Lattice`): every edge is integrated in
+sub-steps bounded by lattice speeds, each with its forces, limits and power at the sub-step's
+mean speed. [m/s]"""
+
+DV_SUB_HIGH = 0.05
+"""Largest speed change of a constant-acceleration sub-step above :data:`V_LOW` in the
+lattice costing (below it every lattice interval is a sub-step). [m/s]"""
+
+_ENERGY_KEYS = ("dt", "traction_work", "running_work", "track_work", "electric_work",
+                "friction_work", "regen", "aux_served", "to_line", "used")
+
+
+class _Lattice:
+    """Costing of edges on one piece of constant track (gradient, track force, tunnel), in
+    sub-steps bounded by the speeds of a fine lattice (the speed grid's step ``dv`` cut into
+    ``mv`` equal parts of at most :data:`DV_FINE`).
+
+    The lattice fixes every sub-step's mean speed, so the running resistance, the tractive
+    effort and the electric brake's limit are looked up once per lattice speed; the limit
+    curves (full traction, braking at the deceleration limit, the electric brake at its
+    limit) are built from lattice pieces (one constant rate per piece, the lowest the limits
+    allow over the piece's ends and mean speed, so the curve is within the limits all along
+    it) and summed once, so that a curve from v_a to v_b costs a difference of two
+    cumulative sums. An edge at constant acceleration (realisation 0) is integrated over the
+    lattice intervals between its two speeds (a hold in one step).
+    """
+
+    def __init__(self, vehicle, dv, n_levels, gradient_deg, track_force_N, tunnel,
+                 receptivity, tf_max=None, tf_min=None, dv_fine=None):
+        self.vehicle, self.receptivity = vehicle, float(receptivity)
+        self.gradient, self.tf, self.tunnel = float(gradient_deg), float(track_force_N), float(
+            tunnel)
+        # a merged run of short pieces (:func:`_merge_short`): full traction planned on its
+        # largest track force, the electric brake on its smallest (within the limits on
+        # every piece), energies at the mean
+        self.approx = tf_max is not None
+        tf_t = self.tf if tf_max is None else float(tf_max)
+        tf_e = self.tf if tf_min is None else float(tf_min)
+        self.tf_t, self.tf_e = tf_t, tf_e
+        self.mv = mv = max(int(math.ceil(dv / (dv_fine or DV_FINE) - 1e-9)), 1)
+        self.h = dv / mv
+        P = (n_levels - 1) * mv
+        self.w = w = np.arange(P + 1) * self.h
+        # the top lattice speed exactly the top grid speed
+        w[-1] = (n_levels - 1) * dv
+        self.c = c = 0.5 * (w[:-1] + w[1:])
+        # the bounds of constant-acceleration sub-steps: every lattice speed below V_LOW,
+        # then every G-th (sub-steps of at most DV_SUB_HIGH), and the grid's speeds
+        G = max(int(math.floor(DV_SUB_HIGH / self.h + 1e-9)), 1)
+        p_low = int(math.ceil(V_LOW / self.h - 1e-9))
+        self.bounds = np.unique(np.r_[np.arange(min(p_low, P) + 1),
+                                      np.arange(p_low, P + 1, G), P]).astype(np.int64)
+        m = vehicle.effective_mass_kg
+        self.m = m
+
+        def look(x):
+            r = _resistance(x, vehicle, self.tunnel)
+            ft = np.asarray(tractive_effort(x, self.gradient, vehicle), dtype=float)
+            if vehicle.regen_model == "wang_rakha":
+                fe = np.full(x.shape, np.inf)
+            else:
+                fe = np.minimum(electric_brake_limit(x, self.gradient, vehicle),
+                                m * vehicle.decel_limit)
+            return (np.broadcast_to(np.asarray(r, dtype=float), x.shape).copy(),
+                    np.broadcast_to(ft, x.shape).copy(),
+                    np.broadcast_to(np.asarray(fe, dtype=float), x.shape).copy())
+
+        self.node = look(w)
+        self.mid = look(c)
+        # holds (a = 0) at every lattice speed, per metre
+        self.hold = self._step(w, w, np.ones(w.size), self.node)
+        if self.approx:  # feasible on the steepest and the most favourable piece too
+            self.hold["ok"] = self.hold["ok"] & self._limits_ok(w, w, np.ones(w.size),
+                                                                self.node)
+        # the limit curves, piece p between w[p] and w[p + 1]
+        dw2 = w[1:] ** 2 - w[:-1] ** 2
+        Rn, FTn, FEn = self.node
+        Rc, FTc, FEc = self.mid
+        spare = np.minimum(np.minimum(FTn[:-1] - Rn[:-1], FTn[1:] - Rn[1:]), FTc - Rc)
+        a_t = np.minimum(vehicle.accel_limit, (spare - tf_t) / m)
+        good = a_t > 0
+        d_t = np.where(good, dw2 / (2 * np.where(good, a_t, 1.0)), np.inf)
+        self.trac = self._curve(w[:-1], w[1:], d_t, ~good)
+        d_d = dw2 / (2 * vehicle.decel_limit)
+        self.dec = self._curve(w[1:], w[:-1], d_d, np.zeros(dw2.shape, dtype=bool))
+        if vehicle.regen_model != "wang_rakha":
+            hold_e = np.minimum(np.minimum(FEn[:-1] + Rn[:-1], FEn[1:] + Rn[1:]), FEc + Rc)
+            a_e = np.minimum(vehicle.decel_limit, (hold_e + tf_e) / m)
+            dn, upw = a_e > 0, a_e < 0
+            d_e = np.where(a_e != 0, dw2 / (2 * np.abs(np.where(a_e != 0, a_e, 1.0))), np.inf)
+            u_e, v_e = np.where(dn, w[1:], w[:-1]), np.where(dn, w[:-1], w[1:])
+            self.el = self._curve(u_e, v_e, d_e, a_e == 0)
+            bad = self.el["bad"]
+            self.el["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn)]
+            self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
+        else:
+            self.el = None
+
+    def _step(self, u, w, d, look, idx=None):
+        """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
+        positions ``idx`` of the lookup arrays, or the arrays as they are)."""
+        lk = look if idx is None else tuple(x[idx] for x in look)
+        return _uniform_step(self.vehicle, u, w, d, self.gradient, self.tf, self.receptivity,
+                             self.tunnel, True, lookups=lk)
+
+    def _limits_ok(self, u, w, d, look):
+        """Merged sections: the sub-steps feasible under the largest and the smallest track
+        force of the section's pieces (traction within the tractive effort, friction within
+        its limit on every piece)."""
+        veh, r_b, f_t, f_lim = self.vehicle, *look
+        d = np.asarray(d, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(d > 0, (w**2 - u**2) / (2 * np.where(d > 0, d, 1.0)), 0.0)
+        force = self.m * a + r_b + self.tf_t
+        ok = (np.maximum(force, 0.0) <= f_t * (1 + _TOL) + _TOL) & ~(
+            (force > 0) & (a > veh.accel_limit + _TOL))
+        if veh.friction_force_N is not None:
+            brake = np.maximum(-(self.m * a + r_b + self.tf_e), 0.0)
+            f_e = brake if veh.regen_model == "wang_rakha" else np.minimum(brake, f_lim)
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        return ok | (d <= 0)
+
+    def _curve(self, u, w, d, bad):
+        """Pieces of a limit curve (u -> w over d, lookups at the pieces' mean speeds):
+        energies per piece and their cumulative sums along the lattice."""
+        fin = np.isfinite(d)
+        e = self._step(u, w, np.where(fin, d, 0.0), self.mid)
+        bad = bad | ~fin | ~e["ok"]
+        if self.approx:
+            bad |= ~self._limits_ok(u, w, np.where(fin, d, 0.0), self.mid)
+        out = dict(piece=e, u=u, w=w, d=np.where(fin, d, np.inf), bad=bad)
+        cost = e["traction_work"] / self.vehicle.transfer_efficiency - e["used"]
+        for key, val in (("D", out["d"]), ("T", e["dt"]), ("C", cost)):
+            out[key] = np.r_[0.0, np.cumsum(np.where(bad, 0.0, val))]
+        out["B"] = np.r_[0, np.cumsum(bad)]
+        return out
+
+    # ------------------------------------------------------------ tables
+    def _mode0_substeps(self, pa, pb, L, geom=None):
+        """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
+        (edge index, first sub-step of each edge, u, w, length, lookups index, at-node flag,
+        lower and upper lattice bound); ``geom``: :meth:`geometry` of (pa, pb), reused."""
+        g = self.geometry(pa, pb) if geom is None else geom
+        dd = np.where(g["hold"], L[g["parent"]], L[g["parent"]] * g["frac"])
+        return (g["parent"], g["first"], g["u"], g["x"], dd, g["idx"], g["at_node"], g["b0"],
+                g["b1"])
+
+    def geometry(self, pa, pb):
+        """The lattice sub-steps of constant-acceleration edges pa -> pb, independent of the
+        edges' lengths and of the track (shared by every table of a grid)."""
+        B = self.bounds
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        i_lo = np.searchsorted(B, lo, side="right")  # first bound strictly above lo
+        i_hi = np.searchsorted(B, hi, side="left")  # first bound at or above hi
+        n = np.maximum(i_hi - i_lo + 1, 1)
+        parent = np.repeat(np.arange(pa.size), n)
+        first = np.r_[0, np.cumsum(n)[:-1]]
+        q = np.arange(parent.size) - first[parent]
+        last = q == n[parent] - 1
+        b0 = np.where(q == 0, lo[parent], B[np.minimum(i_lo[parent] + q - 1, B.size - 1)])
+        b1 = np.where(last, hi[parent], B[np.minimum(i_lo[parent] + q, B.size - 1)])
+        w = self.w
+        down = (pb < pa)[parent]
+        u, x = np.where(down, w[b1], w[b0]), np.where(down, w[b0], w[b1])
+        va, vb = w[pa][parent], w[pb][parent]
+        den = vb**2 - va**2
+        hold = (pb == pa)[parent]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(hold, 1.0, (x**2 - u**2) / np.where(hold, 1.0, den))
+        # the sub-step's mean speed: a lattice node (an even number of intervals) or the
+        # mean of one lattice interval (odd)
+        span = b1 - b0
+        at_node = hold | (span % 2 == 0)
+        idx = np.where(at_node, (b0 + b1) // 2, (b0 + b1 - 1) // 2)
+        return dict(parent=parent, first=first, u=u, x=x, frac=frac, idx=idx, at_node=at_node,
+                    b0=b0, b1=b1, hold=hold, dv2=den)
+
+    def mode0(self, pa, pb, L, full=False, geom=None):
+        """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
+        lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
+        energies (dict as :func:`edge_energy`) instead."""
+        parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
+        mi = np.minimum(idx, self.c.size - 1)
+        look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
+                                                                            strict=True))
+        if not full:
+            return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
+        e = self._step(u, x, dd, look)
+        # traction within the tractive effort at both ends of each sub-step too (the power
+        # limit bends over a sub-step of DV_SUB_HIGH)
+        Rn, FTn = self.node[0], self.node[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(dd > 0, (x**2 - u**2) / (2 * np.where(dd > 0, dd, 1.0)), 0.0)
+        for b in (b0, b1):
+            f = self.m * a + Rn[b] + self.tf_t
+            e["ok"] &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0) | (dd <= 0)
+        if self.approx:
+            e["ok"] = e["ok"] & self._limits_ok(u, x, dd, look)
+        ok = np.logical_and.reduceat(e["ok"], first) if first.size else np.zeros(0, bool)
+        if full:
+            out = {k: np.add.reduceat(e[k], first) for k in _ENERGY_KEYS}
+            for k in ("force", "electric_force", "friction_force"):
+                out[k] = np.add.reduceat(e[k] * dd, first) / L
+            out["ok"] = ok
+            return out
+        cost = np.add.reduceat(e["traction_work"] / self.vehicle.transfer_efficiency - e["used"],
+                               first)
+        t = np.add.reduceat(e["dt"], first)
+        return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):
+        """:meth:`mode0`'s tables, the physics of :func:`_uniform_step` with only the cost,
+        the time and the feasibility computed."""
+        veh, m = self.vehicle, self.m
+        r_b, f_t, f_lim = look
+        w = self.w
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)  # one acceleration per edge
+        a = a_e[parent]
+        vsum = u + x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt = np.where(vsum > 0, 2 * dd / np.where(vsum > 0, vsum, 1.0), np.inf)
+        force = m * a + r_b + self.tf
+        trac = np.maximum(force, 0.0)
+        brake = np.maximum(-force, 0.0)
+        ok = ((trac <= f_t * (1 + _TOL) + _TOL) & np.isfinite(dt)
+              & ~((force > 0) & (a > veh.accel_limit + _TOL)))
+        if veh.regen_model == "wang_rakha":
+            f_e = brake
+        else:
+            f_e = np.minimum(brake, f_lim)
+        if veh.friction_force_N is not None:
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        Rn, FTn = self.node[0], self.node[1]
+        for b in (b0, b1):
+            f = m * a + Rn[b] + self.tf_t
+            ok &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0)
+        if self.approx:
+            ok &= self._limits_ok(u, x, dd, look)
+        vm = 0.5 * vsum
+        p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
+        aux = np.minimum(p_el, veh.aux_power_W)
+        used = aux + self.receptivity * (p_el - aux)
+        with np.errstate(invalid="ignore"):
+            cost = trac * dd / veh.transfer_efficiency - np.where(np.isfinite(dt), used * dt,
+                                                                  0.0)
+        ok = np.logical_and.reduceat(ok, first) & (-a_e <= veh.decel_limit + _TOL)
+        c = np.add.reduceat(cost, first)
+        t = np.add.reduceat(dt, first)
+        return np.where(ok, c, np.inf), np.where(ok, t, np.inf)
+
+    def _hold_cost(self, p, length):
+        """(cost, time, ok) of holding lattice speed p over length (zero length: free)."""
+        h = self.hold
+        cost = (h["traction_work"][p] / self.vehicle.transfer_efficiency - h["used"][p]) * length
+        t = np.where(length > 0, h["dt"][p] * length, 0.0)
+        ok = h["ok"][p] | (length <= 0)  # zero-length holds (_rest) need no feasibility
+        return np.where(length > 0, cost, 0.0), t, ok
+
+    @staticmethod
+    def _rest(L, dist):
+        """The hold's length L - dist (0 where under 1e-9 L, or where dist is inf)."""
+        r = L - np.where(np.isfinite(dist), dist, 0.0)
+        return np.where(r > 1e-9 * L, r, 0.0)
+
+    def limit_modes(self, pa, pb, L):
+        """Realisations 1 and 2 (:data:`REALISATIONS`) of edges pa -> pb over L: two (cost,
+        time) pairs, inf where infeasible (and where pa == pb)."""
+        up, dn = pb > pa, pb < pa
+        out = []
+        tol = L * (1 + 1e-12)
+        # 1: full traction up to v_b then hold; or hold v_a then the deceleration limit
+        tr, de = self.trac, self.dec
+        d_up = tr["D"][pb] - tr["D"][pa]
+        d_dn = de["D"][pa] - de["D"][pb]
+        ok_up = up & (tr["B"][pb] == tr["B"][pa]) & (d_up <= tol)
+        ok_dn = dn & (de["B"][pa] == de["B"][pb]) & (d_dn <= tol)
+        dist = np.where(up, d_up, d_dn)
+        hold_p = np.where(up, pb, pa)
+        hc, ht, hok = self._hold_cost(hold_p, self._rest(L, dist))
+        c = np.where(up, tr["C"][pb] - tr["C"][pa], de["C"][pa] - de["C"][pb]) + hc
+        t = np.where(up, tr["T"][pb] - tr["T"][pa], de["T"][pa] - de["T"][pb]) + ht
+        ok = (ok_up | ok_dn) & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        # 2: the electric brake at its limit (slowing: hold v_a first; gaining: hold v_b after)
+        el = self.el
+        if el is None:
+            out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
+            return out
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        d_e = el["D"][hi] - el["D"][lo]
+        ok_e = ((dn & (el["bad_dn"][hi] == el["bad_dn"][lo]))
+                | (up & (el["bad_up"][hi] == el["bad_up"][lo]))) & (d_e <= tol)
+        hc, ht, hok = self._hold_cost(np.where(up, pb, pa), self._rest(L, d_e))
+        c = el["C"][hi] - el["C"][lo] + hc
+        t = el["T"][hi] - el["T"][lo] + ht
+        ok = ok_e & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        return out
+
+    def tables(self, ja, jb, L, geom=None):
+        """(cost, time) of edges between speed levels ja -> jb over L under the three
+        realisations; ``geom``: :meth:`geometry` of the edges, reused across tables."""
+        pa, pb = ja * self.mv, jb * self.mv
+        return [self.mode0(pa, pb, L, geom=geom)] + self.limit_modes(pa, pb, L)
+
+    # ---------------------------------------------------------- a path's rows
+    def rows(self, ja, jb, L, mode):
+        """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
+        v_end, energies dict), each with v^2 linear in s, in order along the edge."""
+        pa, pb = int(ja) * self.mv, int(jb) * self.mv
+        L = float(L)
+        w = self.w
+        rows = []
+
+        def hold(p, a, b):
+            if b - a > 1e-9 * L:
+                h = {k: np.asarray(v)[p] for k, v in self.hold.items()}
+                e = {k: h[k] * (b - a) for k in _ENERGY_KEYS}
+                e["dt"] = h["dt"] * (b - a)
+                for k in ("force", "electric_force", "friction_force"):
+                    e[k] = h[k]
+                rows.append((a, b, w[p], w[p], e))
+
+        def curve(cv, ps, a0):
+            pos = a0
+            for p in ps:
+                e = {k: np.asarray(v)[p] for k, v in cv["piece"].items()}
+                d = float(cv["d"][p])
+                e = {k: float(e[k]) for k in _ENERGY_KEYS + ("force", "electric_force",
+                                                            "friction_force")}
+                rows.append((pos, pos + d, float(cv["u"][p]), float(cv["w"][p]), e))
+                pos += d
+            return pos
+
+        if mode == 0 or pa == pb:
+            e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
+            rows.append((0.0, L, w[pa], w[pb], {k: float(v[0]) for k, v in e.items()
+                                                if k != "ok"}))
+        elif mode == 1 and pb > pa:
+            end = curve(self.trac, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        elif mode == 1:
+            r = float(self._rest(L, self.dec["D"][pa] - self.dec["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.dec, range(pa - 1, pb - 1, -1), r)
+        elif pb < pa:  # electric limit, slowing
+            r = float(self._rest(L, self.el["D"][pa] - self.el["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.el, range(pa - 1, pb - 1, -1), r)
+        else:  # electric limit, gaining speed
+            end = curve(self.el, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        # close the last row on the edge's end exactly
+        a, _b, u, x, e = rows[-1]
+        rows[-1] = (a, L, u, x, e)
+        return rows
 
 
 def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty):
@@ -906,20 +1689,52 @@ def _check_search(max_span, max_passes=1):
             raise ValueError(f"{name} must be an integer >= {least}, got {val!r}")
 
 
-def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model):
+def _check_boundary(vehicle, segment, v_start, v_end):
+    """Boundary speeds: finite, >= 0, within the line speed and the speed limit where the
+    run starts / ends."""
+    for name, val, s in (("v_start", v_start, 0.0), ("v_end", v_end, float(segment.length_m))):
+        x = float(val)
+        lim = min(vehicle.line_speed, float(np.asarray(segment.speed_limit_at(s))))
+        if not (math.isfinite(x) and 0.0 <= x <= lim + 1e-9):
+            raise ValueError(f"{name} must be a speed in [0, {lim:g}] m/s (0: standstill; at "
+                             f"most the line speed and the speed limit at s={s:g} m of run "
+                             f"{segment.label}), got {val!r}")
+
+
+def _boundary_used(g, v_start, v_end):
+    """The grid speeds used for v_start / v_end, with a warning where they moved."""
+    import warnings
+
+    out = {}
+    for name, val, j in (("v_start", v_start, g.j_start), ("v_end", v_end, g.j_end)):
+        used = float(g.v[j])
+        if abs(used - float(val)) > 1e-6:
+            warnings.warn(f"{name}={float(val):g} m/s is not a speed of the grid (dv="
+                          f"{g.dv:.4g} m/s): the run uses {used:.4f} m/s", UserWarning,
+                          stacklevel=3)
+        out[f"{name}_m_s"] = used
+    return out
+
+
+def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model, v_start=0.0,
+           v_end=0.0):
     if regen_model is not None and regen_model != vehicle.regen_model:
         vehicle = dataclasses.replace(vehicle, regen_model=regen_model)
-    return _Graph(vehicle, segment, ds, dv, receptivity, max_span)
+    return _Graph(vehicle, segment, ds, dv, receptivity, max_span, v_start=v_start,
+                  v_end=v_end)
 
 
 def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
-                         dv: float = 0.05, max_span: int = 48, _graph_=None) -> float:
+                         dv: float = 0.05, max_span: int = 48, _graph_=None, *,
+                         v_start: float = 0.0, v_end: float = 0.0) -> float:
     """Shortest running time on the DP grid (flat-out driving). [s]
 
     The DP pass minimising time (energy as a tie-break). :func:`flat_out` gives the same
-    driving by direct integration, off the grid.
+    driving by direct integration, off the grid (from and to standstill only).
     """
-    g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None)
+    if _graph_ is None:
+        _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None, v_start, v_end)
     path, _ = g.solve(1.0, w_energy=1e-9)
     return g.totals(path)[0]
 
@@ -929,8 +1744,13 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
                 ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                 regen_model: str | None = None, time_tol_s: float = 0.02,
                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
-                max_passes: int = 30) -> DrivingResult:
+                max_passes: int = 30, v_start: float = 0.0,
+                v_end: float = 0.0) -> DrivingResult:
     """Energy-optimal driving of one run (exact DP over position; module docstring).
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), each taken as the nearest speed of the grid (a warning where that moves it by
+    more than 1e-6 m/s; ``options["v_start_m_s"]``, ``options["v_end_m_s"]`` the speeds used).
 
     Parameters
     ----------
@@ -975,9 +1795,10 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty)
     _check_search(max_span, max_passes)
-    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
     opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=running_time_s,
-                time_penalty=time_penalty)
+                time_penalty=time_penalty, **_boundary_used(g, v_start, v_end))
     if time_penalty is not None or running_time_s is None:
         lam = float(time_penalty or 0.0)
         path, _ = g.solve(lam)
@@ -986,15 +1807,17 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
     opts.update(info)
-    return _result(g, path, "optimal", r, opts)
+    res = _result(g, path, "optimal", r, opts)
+    _warn_time(res, float(running_time_s), time_tol_s)
+    return res
 
 
 def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivity: float = 1.0,
                  *, ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                  regen_model: str | None = None, time_tol_s: float = 0.02,
                  gap_tol: float = 1e-3, lam_guess: float = 3e5,
-                 max_passes: int = 30, at_least_minimum: bool = False
-                 ) -> list[DrivingResult]:
+                 max_passes: int = 30, at_least_minimum: bool = False,
+                 v_start: float = 0.0, v_end: float = 0.0) -> list[DrivingResult]:
     """:func:`optimal_run` at several running times of one run, sharing the grid, the edge
     tables and every DP pass (each pass is a point of the lower hull that serves all
     targets). Same parameters, and ``at_least_minimum``: a target below the grid's minimum
@@ -1005,7 +1828,9 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
         raise ValueError("running_times_s is empty: give at least one running time [s]")
     r = _check_inputs(vehicle, segment, receptivity, ds, dv, times[0], None)
     _check_search(max_span, max_passes)
-    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
+    bounds = _boundary_used(g, v_start, v_end)
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
     out = []
     for T in times:
@@ -1019,8 +1844,9 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
             T = search.fast[0]  # below the grid's minimum after all: raised to it
             path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
-                    time_penalty=None, **info)
+                    time_penalty=None, **bounds, **info)
         out.append(_result(g, path, "optimal", r, opts))
+        _warn_time(out[-1], T, time_tol_s)
     return out
 
 
@@ -1031,7 +1857,10 @@ class _CoarseGuess:
 
     def __init__(self, g, max_span, lam_guess, factor=4):
         ds, dv = g.ds * factor, g.dv * factor
-        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span)
+        # a guess only: costed on the coarse speed grid itself (one lattice step per speed
+        # step)
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv,
+                    v_start=g.v[g.j_start], v_end=g.v[g.j_end])
         self.search = _TimeSearch(gc, lam_guess)
 
     @classmethod
@@ -1060,6 +1889,38 @@ class _CoarseGuess:
         except ValueError:
             return None
         return t
+
+
+class _TooFast(ValueError):
+    """A running-time target below the grid's minimum."""
+
+
+LATE_TOL = 0.005
+"""A running-time target at most this fraction below the grid's minimum running time (the
+grid's own error on the minimum time: 0.1-0.6 % at 1-2 m) gets the grid's flat-out run, late,
+with a warning, rather than an error. [-]"""
+
+
+def _warn_time(res, T, time_tol_s):
+    """Warn where the driving misses its running-time target (early or late)."""
+    import warnings
+
+    short = res.options.get("time_short_s")
+    if short is None or T is None:
+        return
+    if short < -1e-6:
+        warnings.warn(
+            f"running_time_s={T:g} s is {-short:.2f} s below the minimum running time "
+            f"{res.time_s:.2f} s of run {res.segment.label} on the grid ds="
+            f"{res.options.get('ds_m', 0):.3g} m, dv={res.options.get('dv_m_s', 0):.3g} m/s: "
+            f"the result is that flat-out run, {-short:.2f} s late (a finer grid, or "
+            f"aalrt.driving.flat_out for the minimum off the grid)", UserWarning, stacklevel=3)
+    elif short > max(time_tol_s, 1e-3 * T) and res.options.get("lagrange_multiplier") == 0:
+        warnings.warn(
+            f"running_time_s={T:g} s is more than the least-energy driving of run "
+            f"{res.segment.label} needs: the result arrives in {res.time_s:.1f} s, "
+            f"{short:.1f} s early (more time saves no traction energy; the auxiliaries' draw "
+            f"over the wait is not in net_energy_J)", UserWarning, stacklevel=3)
 
 
 LAM_MAX = 1e8
@@ -1109,12 +1970,31 @@ class _TimeSearch:
 
     def _too_fast(self, T):
         g = self.g
-        raise ValueError(
+        raise _TooFast(
             f"running_time_s={T:g} s is below the minimum running time {self.t_fast:.2f} s "
             f"of run {g.segment.label} (flat-out driving on the grid ds={g.ds:.3g} m, "
-            f"dv={g.dv:.3g} m/s); allowed: running_time_s >= {self.t_fast:.2f}")
+            f"dv={g.dv:.3g} m/s, more than {100 * LATE_TOL:g} % below it); allowed: "
+            f"running_time_s >= {self.t_fast * (1 - LATE_TOL):.2f} (a target up to "
+            f"{100 * LATE_TOL:g} % below the grid's minimum gets its flat-out run, late, with "
+            f"a warning); optimal_runs(..., at_least_minimum=True) raises a target to the "
+            f"minimum; aalrt.driving.flat_out gives the minimum off the grid")
 
     def meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
+        """The cheapest path found with time <= T, and its diagnostics; a T below the grid's
+        minimum running time by at most :data:`LATE_TOL` of it gets the minimum-time path
+        (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum."""
+        try:
+            path, info = self._meet(T, time_tol_s, gap_tol, max_passes, deviate)
+        except _TooFast:
+            if not (T >= self.t_fast * (1 - LATE_TOL)):
+                raise
+            path = self.fast[2]
+            info = dict(lagrange_multiplier=LAM_MAX, duality_gap_bound_J=0.0, passes=0,
+                        min_time_s=self.fast[0])
+        info["time_short_s"] = T - self.g.totals(path)[0]
+        return path, info
+
+    def _meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
         g = self.g
         if not (T > 0 and math.isfinite(T)):
             raise ValueError(f"running_time_s must be a finite time > 0 [s], got {T!r}")
@@ -1225,6 +2105,9 @@ class _TimeSearch:
 
 def _result(g, path, method, receptivity, opts):
     _, steps = g.evaluate(path)
+    opts = dict(opts)
+    opts["dp_time_s"], opts["dp_net_energy_J"] = g.totals(path)
+    opts["merged_sections"] = int(np.count_nonzero(g.merged))
     return DrivingResult(g.segment, g.vehicle, method, steps, receptivity, opts)
 
 

@@ -1678,6 +1678,11 @@ def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_pe
                          f"steps below the top speed {v_top:g} m/s (dv <= {v_top / 10:g} m/s)")
     if running_time_s is not None and time_penalty is not None:
         raise ValueError("give running_time_s or time_penalty, not both")
+    if running_time_s is not None and (isinstance(running_time_s, (str, bytes, bool))
+                                       or not math.isfinite(float(running_time_s))
+                                       or float(running_time_s) <= 0):
+        raise ValueError(f"running_time_s must be a number of seconds > 0 (or None for the "
+                         f"least-energy driving), got {running_time_s!r}")
     if time_penalty is not None and not (0 <= float(time_penalty) < math.inf):
         raise ValueError(f"time_penalty must be finite and >= 0 [J/s], got {time_penalty!r}")
     return r
@@ -1921,6 +1926,14 @@ def _warn_time(res, T, time_tol_s):
             f"{res.segment.label} needs: the result arrives in {res.time_s:.1f} s, "
             f"{short:.1f} s early (more time saves no traction energy; the auxiliaries' draw "
             f"over the wait is not in net_energy_J)", UserWarning, stacklevel=3)
+    elif short > max(time_tol_s, 1e-3 * T):
+        gap = res.options.get("duality_gap_bound_J", float("nan"))
+        warnings.warn(
+            f"running_time_s={T:g} s: the result of run {res.segment.label} arrives in "
+            f"{res.time_s:.1f} s, {short:.1f} s early; the front of energy against time is "
+            f"flat there, so it is within the duality-gap bound ({gap / 1e3:.3g} kJ) of the "
+            f"optimum at {T:g} s but does not use the time (lower gap_tol or time_tol_s to "
+            f"meet it)", UserWarning, stacklevel=3)
 
 
 LAM_MAX = 1e8

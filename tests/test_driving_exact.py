@@ -199,3 +199,22 @@ def test_boundary_speeds_out_of_range_are_refused(kw):
     name = next(iter(kw))
     with pytest.raises(ValueError, match=rf"{name} must be a speed in \[0, 19.4444\] m/s"):
         optimal_run(veh, PROFILES["constant"], running_time_s=90.0, **kw, **GRID)
+
+
+def test_an_early_result_says_so_and_a_string_time_is_refused():
+    """Issue 19 part 5: optimal_run(running_time_s=600) on Ayat-2 -> Ayat-1 returns a
+    560.7 s run (the front is flat there, the gap criterion is met): it must say so."""
+    import warnings
+
+    import aalrt
+
+    veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = aalrt.optimal_run(veh, seg, 600.0)
+    if 600.0 - r.time_s > 0.6:   # early beyond 1e-3 of the target
+        assert any("s early" in str(w.message) and "running_time_s=600" in str(w.message)
+                   for w in caught)
+    for bad in ("600", True, -5.0, float("nan")):
+        with pytest.raises(ValueError, match="running_time_s must be a number of seconds"):
+            aalrt.optimal_run(veh, seg, bad)

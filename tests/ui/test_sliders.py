@@ -13,8 +13,8 @@ in a temporary folder (the committed files are never saved over):
 
 Screenshots of each stage go to ``results/ui/``. Run with ``make uitest`` (``pytest tests/ui
 --ui``). Environment: ``AALRT_CHROMIUM`` (browser, default ``/usr/bin/chromium``),
-``AALRT_UI_MOVE_S`` (bound per move, default 15 s), ``AALRT_UI_RUN_S`` (bound for Run All per
-notebook, default 300 s).
+``AALRT_UI_MOVE_S`` (bound per move, default 45 s), ``AALRT_UI_RUN_S`` (bound for Run All per
+notebook, default 900 s: notebook 10 runs the day's answer, several minutes).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ CHROMIUM = os.environ.get("AALRT_CHROMIUM", "/usr/bin/chromium")
 #: alike: `aalrt.tables.line_summary(..., methods=("cbr-ramp", "dp"), dp_levels=101)`), so
 #: 45 s leaves room for a loaded CI machine while still catching a hung or broken callback.
 MOVE_BOUND_S = float(os.environ.get("AALRT_UI_MOVE_S", "45"))
-RUN_BOUND_S = float(os.environ.get("AALRT_UI_RUN_S", "300"))
+RUN_BOUND_S = float(os.environ.get("AALRT_UI_RUN_S", "900"))
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 SLIDER_CODE = re.compile(r"\b(explore|slider)\(|import ipywidgets|\binteract(ive)?\(")

@@ -113,6 +113,7 @@ def _papermill_engine() -> str:
 
     if ENGINE in pe.papermill_engines._engines:
         return ENGINE
+    from jupyter_core.utils import run_sync
     from nbclient.exceptions import CellTimeoutError
     from papermill.clientwrap import PapermillNotebookClient
     from papermill.utils import merge_kwargs, remove_args
@@ -124,6 +125,18 @@ def _papermill_engine() -> str:
     class Client(base):
         cancel_path = None
         cell_timeout = None
+
+        async def async_start_new_kernel(self, **kwargs):
+            # the batch's kernel draws each explorer's default figure once instead of a live
+            # widget, whose messages nothing reads in a batch (aalrt.widgets.STATIC_ENV); set
+            # in the kernel's own environment, never in this process's
+            from .widgets import STATIC_ENV
+
+            kwargs["env"] = {**os.environ, **kwargs.get("env", {}), STATIC_ENV: "1"}
+            return await super().async_start_new_kernel(**kwargs)
+
+        # papermill's execute() calls nbclient's sync wrapper, bound to nbclient's coroutine
+        start_new_kernel = run_sync(async_start_new_kernel)
 
         def papermill_execute_cells(self):
             cells = self.nb.cells
@@ -178,23 +191,11 @@ def _execute_notebook(src: Path, dst: Path, parameters: dict, kernel: str,
     alone for minutes)."""
     import papermill as pm
 
-    from .widgets import STATIC_ENV
-
-    # the kernel started here (it inherits this environment) draws each explorer's default
-    # figure once instead of a live widget, whose messages nothing reads in a batch
-    previous = os.environ.get(STATIC_ENV)
-    os.environ[STATIC_ENV] = "1"
-    try:
-        pm.execute_notebook(str(src), str(dst), kernel_name=kernel, parameters=parameters,
-                            progress_bar=progress, cwd=str(NOTEBOOKS),
-                            engine_name=_papermill_engine(),
-                            execution_timeout=timeout_s,
-                            cancel_path=str(cancel_path) if cancel_path else None)
-    finally:
-        if previous is None:
-            os.environ.pop(STATIC_ENV, None)
-        else:
-            os.environ[STATIC_ENV] = previous
+    pm.execute_notebook(str(src), str(dst), kernel_name=kernel, parameters=parameters,
+                        progress_bar=progress, cwd=str(NOTEBOOKS),
+                        engine_name=_papermill_engine(),
+                        execution_timeout=timeout_s,
+                        cancel_path=str(cancel_path) if cancel_path else None)
 
 
 # ------------------------------------------------------------------ files and hashes

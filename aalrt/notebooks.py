@@ -83,16 +83,19 @@ def bounded_poll_client(base=None):
     and the poll never returns. Seen in 2 of 30 and 6 of 38 papermill executions of a
     notebook with one explorer cell; a poll bounded to a few seconds finds the reply at
     its next slice. Here every poll of the shell and IOPub channels lasts at most
-    :data:`POLL_SLICE_S`, then polls again, so a lost wake-up costs at most that. It is
-    not the whole story: with it, one batch of 9 still waited on an idle kernel that had
-    run the explorer cell (2026-12-19), so the batch's kernels also draw explorers without
-    a widget (:data:`aalrt.widgets.STATIC_ENV`) and every cell has a timeout.
+    :data:`POLL_SLICE_S`, then polls again, so a lost wake-up costs at most that. Until
+    2026-12-19 the batch's papermill path never installed it (papermill starts the client
+    through nbclient's sync wrapper, bound to nbclient's own coroutine), and one batch in 10
+    still waited on an idle kernel that had run the explorer cell; the wrapper is rebound
+    below, the batch's kernels also draw explorers without a widget
+    (:data:`aalrt.widgets.STATIC_ENV`), and every cell has a timeout.
 
     The quiet shutdown: jupyter_client 8.10 interrupts a kernel before asking it to shut
     down, and ipykernel logs "KeyboardInterrupt caught in kernel" on every successful
     execution. A notebook that finished is shut down by a shutdown request alone.
     """
     from jupyter_client.manager import AsyncKernelManager
+    from jupyter_core.utils import run_sync
     from nbclient import NotebookClient
 
     base = base or NotebookClient
@@ -122,6 +125,11 @@ def bounded_poll_client(base=None):
             for channel in (kc.shell_channel, kc.iopub_channel):
                 channel.get_msg = _bounded(channel.get_msg)
             return kc
+
+        # nbclient binds its sync wrappers to its own coroutines (start_new_kernel_client =
+        # run_sync(async_start_new_kernel_client) in the class body), and papermill's
+        # execute() goes through them: rebind, or the override above never runs there
+        start_new_kernel_client = run_sync(async_start_new_kernel_client)
 
         async def _async_cleanup_kernel(self):
             try:

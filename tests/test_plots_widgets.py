@@ -205,16 +205,47 @@ def test_static_explorer_draws_the_default_figure_once(monkeypatch):
 
 
 def test_the_batch_starts_its_kernels_with_static_explorers(monkeypatch, tmp_path):
+    """The batch's kernel (and only it) has AALRT_STATIC_EXPLORERS=1: a real papermill run
+    through the batch's engine prints it; this process's environment is left alone."""
     import os
 
-    import papermill
-
+    nbformat = pytest.importorskip("nbformat")
     from aalrt import batch
 
-    seen = {}
     monkeypatch.delenv(widgets.STATIC_ENV, raising=False)
-    monkeypatch.setattr(papermill, "execute_notebook",
-                        lambda *a, **k: seen.update(env=os.environ.get(widgets.STATIC_ENV)))
-    batch._execute_notebook(tmp_path / "a.ipynb", tmp_path / "b.ipynb", {}, "aalrt", 10.0)
-    assert seen["env"] == "1"
-    assert widgets.STATIC_ENV not in os.environ   # only for the kernel the call started
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(
+        f"import os\nprint(os.environ.get({widgets.STATIC_ENV!r}))")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src, dst = tmp_path / "a.ipynb", tmp_path / "b.ipynb"
+    nbformat.write(nb, src)
+    batch._execute_notebook(src, dst, {}, "python3", 120.0)
+    out = nbformat.read(dst, as_version=4).cells[-1].outputs
+    assert "".join(o.get("text", "") for o in out).strip() == "1"
+    assert widgets.STATIC_ENV not in os.environ
+
+
+def test_the_batch_polls_its_kernel_in_bounded_slices(monkeypatch, tmp_path):
+    """papermill starts the kernel client through nbclient's sync wrapper; the bounded polls
+    of aalrt.notebooks must be installed on that path too (they were not before 2026-12-19)."""
+    nbformat = pytest.importorskip("nbformat")
+    from aalrt import batch
+    from aalrt import notebooks as N
+
+    wrapped = []
+    real = N._bounded
+
+    def counting(get_msg):
+        wrapped.append(get_msg)
+        return real(get_msg)
+
+    monkeypatch.setattr(N, "_bounded", counting)
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("1 + 1")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src, dst = tmp_path / "a.ipynb", tmp_path / "b.ipynb"
+    nbformat.write(nb, src)
+    batch._execute_notebook(src, dst, {}, "python3", 120.0)
+    assert len(wrapped) == 2          # the shell and the IOPub channel

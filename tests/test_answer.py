@@ -5,9 +5,9 @@ steady state, and the lever table's shape and bands. Synthetic lines (seconds in
 import numpy as np
 import pandas as pd
 import pytest
+from test_service_day import P, _net, _profiles  # the synthetic line and network there
 
 from aalrt import Line, Vehicle
-from aalrt import supply as S
 from aalrt.supply import service as V
 from aalrt.supply.answer import (
     answer_table,
@@ -17,7 +17,6 @@ from aalrt.supply.answer import (
     trip_driving,
 )
 
-P = 300e3  # W
 PENALTIES = np.r_[0.0, np.geomspace(3e4, 2e7, 9)]  # a coarser front than the default's 20
 
 
@@ -105,18 +104,6 @@ def test_trip_driving_refuses_a_supplement_off_range(little_line):
 
 
 # ---------------------------------------------------------------- stores over periods
-def _net(positions=(0.0, 2000.0), length=2000.0, **kw):
-    subs = tuple(S.Substation(f"SS{i}", x) for i, x in enumerate(positions))
-    return S.Network(subs, length, **kw)
-
-
-def _profiles(aux=5e3, powers=(P, 20e3, -P), durations=(20, 20, 20)):
-    runs = {d: [S.RunTrace.synthetic(f"{d}{k}", powers, durations, 1000.0) for k in range(2)]
-            for d in ("forward", "reverse")}
-    return S.LineProfiles.synthetic(["A", "B", "C"], [0, 1000, 2000], runs["forward"],
-                                    runs["reverse"], aux)
-
-
 def test_store_period_with_empty_stores_is_the_steady_period():
     prof, net = _profiles(), _net()
     a = V.period_row(prof, net, 240.0, offset_s=60.0)

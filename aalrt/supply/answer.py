@@ -57,6 +57,7 @@ from .network import Network
 from .service import (
     BAND,
     KWH,
+    _direction_period,
     _map,
     _sums,
     allocate_slack,
@@ -279,12 +280,7 @@ def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
     dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
           for d in DIRECTIONS}
     t0, span = steady_window(profiles, H, {d: 0.0 for d in DIRECTIONS}, dw, dt)
-    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s={d: 0.0 for d in
-                                                                        DIRECTIONS}, dwells=dw)
-    per = {}
-    for d in DIRECTIONS:
-        sub = Timetable(tt.table[tt.table["direction"] == d], profiles, validate=False)
-        per[d] = train_powers(sub, dt=dt, t0=t0, t_end=t0 + H)
+    per = _direction_period(profiles, H, dw, t0, span, dt)
     fw, rv = per["forward"], per["reverse"]
     nf = fw.power_W.shape[1]
     steps = int(round(H / dt))

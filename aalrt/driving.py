@@ -400,7 +400,7 @@ class DrivingResult:
     method : str
         ``"optimal"`` or ``"flat-out"``.
     time_s : float
-        Running time, standstill to standstill. [s]
+        Running time, from ``v_start`` to ``v_end`` (standstill to standstill by default). [s]
     traction_energy_J : float
         Supply energy for traction, traction work / eta_t. [J]
     regen_energy_J : float
@@ -408,7 +408,10 @@ class DrivingResult:
     regen_used_J : float
         Of it, what saves supply energy: the auxiliaries' share + receptivity x the rest. [J]
     net_energy_J : float
-        traction_energy_J - regen_used_J: the objective. [J]
+        traction_energy_J - regen_used_J: the objective. [J] With non-zero boundary speeds
+        it is the energy of the run alone: the kinetic energy the train enters with and
+        leaves with is not in it (:meth:`ledger`'s ``kinetic_change_J`` and
+        ``summary()["kinetic_change_MJ"]`` carry it).
     aux_energy_J : float
         The auxiliaries' draw P_aux T over the run (not in the objective; constant at given T).
         [J]
@@ -473,8 +476,11 @@ class DrivingResult:
         return pd.concat([head, body], ignore_index=True)
 
     def ledger(self) -> pd.Series:
-        """Mechanical energy ledger. [J]; traction work = the sum of the other rows
-        (kinetic energy is zero at both ends), and electric work = regen + conversion loss."""
+        """Mechanical energy ledger. [J]; traction work = the sum of the other rows, which
+        include ``kinetic_change_J`` = M_ef (v_end^2 - v_start^2) / 2, the kinetic energy the
+        run leaves the train with minus what it started with (0 from standstill to
+        standstill; negative when it ends slower than it started); electric work = regen +
+        conversion loss."""
         st = self.steps
         return pd.Series({
             "traction_work_J": self.traction_work_J,
@@ -483,16 +489,29 @@ class DrivingResult:
             "electric_brake_work_J": float(st.electric_work_J.sum()),
             "friction_brake_work_J": float(st.friction_work_J.sum()),
             "holding_brake_work_J": 0.0,
+            "kinetic_change_J": self.kinetic_change_J,
         })
 
+    @property
+    def v_start(self) -> float:
+        """Speed at the run's start. [m/s]"""
+        return float(self.steps.v_start.iloc[0])
+
+    @property
+    def v_end(self) -> float:
+        """Speed at the run's end. [m/s]"""
+        return float(self.steps.v_end.iloc[-1])
+
+    @property
+    def kinetic_change_J(self) -> float:
+        """M_ef (v_end^2 - v_start^2) / 2: kinetic energy gained over the run. [J]"""
+        return 0.5 * self.vehicle.effective_mass_kg * (self.v_end ** 2 - self.v_start ** 2)
+
     def ledger_residual_J(self) -> float:
-        """traction work - (running + grade + electric + friction work) + kinetic energy
-        change. [J]; zero to round-off."""
+        """traction work - (running + grade + electric + friction work + kinetic energy
+        change), from the rows of :meth:`ledger`. [J]; zero to round-off."""
         led = self.ledger()
-        m = self.vehicle.effective_mass_kg
-        st = self.steps
-        dke = 0.5 * m * (float(st.v_end.iloc[-1]) ** 2 - float(st.v_start.iloc[0]) ** 2)
-        return float(led.traction_work_J - led.drop("traction_work_J").sum() - dke)
+        return float(led.traction_work_J - led.drop("traction_work_J").sum())
 
     def recost(self, step_m: float = 0.1) -> dict:
         """The path re-costed by a fine integration of its motion, the track looked up every
@@ -518,7 +537,10 @@ class DrivingResult:
         minimised over its edge tables (equal to ``net_MJ`` but where runs of short track
         pieces were merged, ``merged_sections`` > 0: there the DP costs its mean track and
         the result reports the path costed on the pieces); ``time_short_s`` (target minus
-        time where a target was given: > 0 early, < 0 late)."""
+        time where a target was given: > 0 early, < 0 late); ``v_start_m_s``,
+        ``v_end_m_s`` and ``kinetic_change_MJ`` (M_ef (v_end^2 - v_start^2) / 2), which
+        telescopes to the whole trip's when consecutive runs' rows are summed
+        (:func:`aalrt.tradeoff.sum_trips`)."""
         seg = self.segment
         rc = self.recost()
         dp_net = self.options.get("dp_net_energy_J", self.net_energy_J)
@@ -535,7 +557,9 @@ class DrivingResult:
                     dp_net_MJ=dp_net / 1e6, recost_net_MJ=rc["net_energy_J"] / 1e6,
                     recost_diff_pct=100 * (rc["net_energy_J"] - self.net_energy_J) / scale,
                     merged_sections=self.options.get("merged_sections", 0),
-                    time_short_s=self.options.get("time_short_s"))
+                    time_short_s=self.options.get("time_short_s"),
+                    v_start_m_s=self.v_start, v_end_m_s=self.v_end,
+                    kinetic_change_MJ=self.kinetic_change_J / 1e6)
 
     def __repr__(self) -> str:
         return (f"DrivingResult({self.method!r}, {self.segment.label}, time={self.time_s:.1f} s, "
@@ -1735,7 +1759,7 @@ def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
     """Shortest running time on the DP grid (flat-out driving). [s]
 
     The DP pass minimising time (energy as a tie-break). :func:`flat_out` gives the same
-    driving by direct integration, off the grid (from and to standstill only).
+    driving by direct integration, off the grid (with the same ``v_start``, ``v_end``).
     """
     if _graph_ is None:
         _check_boundary(vehicle, segment, v_start, v_end)
@@ -2165,28 +2189,40 @@ def optimal_front(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
 
 # -------------------------------------------------------------- flat-out
 def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
-             ds: float = 0.1) -> DrivingResult:
+             ds: float = 0.1, *, v_start: float = 0.0, v_end: float = 0.0) -> DrivingResult:
     """Flat-out driving off the grid: full traction, then full braking at the deceleration limit.
 
     The speed at each position is the lower of the full-traction curve from the start
-    (tractive effort and ``accel_limit``), the full-braking curve back from the end
-    (``decel_limit``, into the stop and ahead of every lower limit) and the speed limit,
-    integrated in steps of ``ds`` in v^2
-    (v_b^2 = v_a^2 + 2 a(v_a) ds). The minimum running time. [s]
+    (tractive effort and ``accel_limit``, from ``v_start``; running, grade, curve and tunnel
+    resistance at each step's midpoint), the full-braking curve back from
+    the end (``decel_limit``, into ``v_end`` and ahead of every lower limit) and the speed
+    limit, integrated in steps of ``ds`` in v^2 (v_b^2 = v_a^2 + 2 a(v_a) ds). The minimum
+    running time. [s]
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), used as given (no grid). Refused (ValueError naming the value and the allowed
+    range) outside [0, min(line speed, speed limit there)], and where the run cannot join
+    them: ``v_end`` above what full traction from ``v_start`` reaches by the end, or
+    ``v_start`` above what full braking at ``decel_limit`` can slow to ``v_end`` (and to the
+    lower limits on the way).
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, 0.05, None, None)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    v_start, v_end = float(v_start), float(v_end)
     L = float(segment.length_m)
     N = max(int(math.ceil(L / ds)), 1)
     s = np.linspace(0.0, L, N + 1)
     mid = 0.5 * (s[:-1] + s[1:])
     grad, lim_mid, rad = _track(segment, mid)
     tf = np.asarray(grade_resistance(grad, vehicle) + _curve_force(rad, vehicle), dtype=float)
+    tun = np.broadcast_to(np.asarray(segment.in_tunnel_at(mid), dtype=float), mid.shape)
     _, lim_node, _ = _track(segment, s)
     lim = np.minimum(lim_node, vehicle.line_speed)
     lim[:-1] = np.minimum(lim[:-1], lim_mid)
     m = vehicle.effective_mass_kg
     h = L / N
     fwd = np.zeros(N + 1)
+    fwd[0] = v_start
     for i in range(N):
         v = fwd[i]
         # mean-speed forces of a step at full traction, one fixed-point correction
@@ -2195,39 +2231,60 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
             vb = math.sqrt(max(v * v + 2 * a * h, 0.0))
             vm = 0.5 * (v + vb)
             f = float(tractive_effort(vm, grad[i], vehicle))
-            a = min((f - float(running_resistance(vm, vehicle)) - tf[i]) / m,
+            a = min((f - float(_resistance(vm, vehicle, tun[i])) - tf[i]) / m,
                     vehicle.accel_limit)
         fwd[i + 1] = min(math.sqrt(max(v * v + 2 * a * h, 0.0)), lim[i + 1])
-    bwd = np.empty(N + 1)  # braking at decel_limit into the stop and ahead of lower limits
-    bwd[N] = 0.0
+    bwd = np.empty(N + 1)  # braking at decel_limit into v_end and ahead of lower limits
+    bwd[N] = v_end
     for i in range(N - 1, -1, -1):
         bwd[i] = min(lim[i], math.sqrt(bwd[i + 1] ** 2 + 2 * vehicle.decel_limit * h))
+    tol = 1e-6
+    if fwd[N] < v_end - tol:
+        raise ValueError(f"v_end={v_end:g} m/s cannot be reached on run {segment.label}: full "
+                         f"traction from v_start={v_start:g} m/s reaches {fwd[N]:.4g} m/s by "
+                         f"its end ({L:g} m); v_end must lie in [0, {fwd[N]:.4g}] m/s here")
+    if bwd[0] < v_start - tol:
+        raise ValueError(f"v_start={v_start:g} m/s is too fast for run {segment.label}: "
+                         f"braking at decel_limit={vehicle.decel_limit:g} m/s^2 into "
+                         f"v_end={v_end:g} m/s (and the lower speed limits on the way) "
+                         f"allows at most {bwd[0]:.4g} m/s at the start; v_start must lie in "
+                         f"[0, {bwd[0]:.4g}] m/s here")
     v = np.minimum(np.minimum(fwd, bwd), lim)
-    v[0] = v[-1] = 0.0
-    e = edge_energy(vehicle, v[:-1], v[1:], np.full(N, h), grad, tf, r)
+    v[0], v[-1] = v_start, v_end
+    e = edge_energy(vehicle, v[:-1], v[1:], np.full(N, h), grad, tf, r, tunnel_fraction=tun)
     steps = _steps_frame(vehicle, e, s[:-1], s[1:], v[:-1], v[1:], h, 0.05)
-    return DrivingResult(segment, vehicle, "flat-out", steps, r, dict(ds_m=h))
+    return DrivingResult(segment, vehicle, "flat-out", steps, r,
+                         dict(ds_m=h, v_start_m_s=v_start, v_end_m_s=v_end))
 
 
 # ------------------------------------------------------- direct method (check)
 def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
                     receptivity: float = 1.0, n_intervals: int = 200, smoothing_W: float = 300.0,
-                    initial: DrivingResult | None = None, ipopt_options: dict | None = None
-                    ) -> dict:
+                    initial: DrivingResult | None = None, ipopt_options: dict | None = None,
+                    *, v_start: float | None = None, v_end: float | None = None) -> dict:
     """The same problem as a collocation NLP solved by CasADi + IPOPT: an independent check.
 
     Distance-based direct transcription on ``n_intervals`` equal intervals: node speeds v_n
-    (0 at both ends, at most the line speed and speed limit), per interval a traction force
+    (``v_start`` and ``v_end`` at the ends, at most the line speed and speed limit, at least
+    0.02 m/s inside), per interval a traction force
     F_t, an electric braking force F_e and a friction force F_f >= 0, constant over the
     interval, with M_ef (v_{n+1}^2 - v_n^2) / (2 h) = F_t - F_e - F_f - R_b(v_mean) - R_g and
     dt = 2 h / (v_n + v_{n+1}). Bounds, at each interval's mean speed as :func:`edge_energy`
-    evaluates them: F_t <= min(adhesion, eta P / v_mean) (SNCF adhesion), acceleration <=
-    ``accel_limit``, deceleration <= ``decel_limit``,
+    evaluates them: F_t <= min(adhesion, eta P / v_mean, ``traction_force_N``) (SNCF
+    adhesion), acceleration <= ``accel_limit``, deceleration <= ``decel_limit``,
+    F_f <= ``friction_force_N`` where the vehicle gives one (0: no friction brake),
     F_e <= the electric brake's limit (power, adhesion, fade-out under ``"physical"``,
     M_ef a_max). The regenerated power is that of :func:`aalrt.blending.regen_power` for the
     ``"physical"`` and ``"constant"`` models, the no-load loss's max(., 0) smoothed over
     ``smoothing_W``; the split between the electric and friction brakes is the NLP's choice
     (it never prefers friction where electric braking pays). Running time: sum(dt) = T.
+
+    ``v_start``, ``v_end``: the boundary speeds [m/s]. By default those of ``initial``
+    (a DP result: the speeds of its grid, ``options["v_start_m_s"]``/``["v_end_m_s"]``), else
+    0 (standstill); a value that differs from ``initial``'s by more than 1e-6 m/s is
+    refused, so that a check against the DP compares the same problem. Out of [0, min(line
+    speed, speed limit there)]: ValueError naming the value and the range. The net energy
+    is that of the run alone, as the DP's (the kinetic energy at the ends is not in it).
 
     Only constant-gradient runs without a track profile, the SNCF adhesion model and the
     ``"physical"``/``"constant"`` regeneration models; needs ``casadi``.
@@ -2235,7 +2292,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     Returns
     -------
     dict
-        time_s, net_energy_J, traction_energy_J, regen_energy_J, solve_s, status, s, v.
+        time_s, net_energy_J, traction_energy_J, regen_energy_J, solve_s, status, s, v,
+        v_start_m_s, v_end_m_s, kinetic_change_J.
     """
     import time as _time
 
@@ -2251,6 +2309,29 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
                          f"{vehicle.adhesion_model!r}")
     r = _check_inputs(vehicle, segment, receptivity, segment.length_m / n_intervals, 0.05,
                       running_time_s, None)
+    prof = getattr(segment, "profile", None)
+    if prof is not None:
+        varying = [name for name, bad in (
+            ("gradient", len(prof.gradient) > 1),
+            ("speed limit", len(prof.speed_limit) > 1),
+            ("curvature", bool(np.any(prof.curvature[:, 1:] != 0))),
+            ("tunnels", bool(prof.tunnels.size))) if bad]
+        if varying:
+            raise ValueError(f"optimal_run_nlp takes runs of constant track only; run "
+                             f"{segment.label} has a profile with {', '.join(varying)} "
+                             f"(use optimal_run, which costs the track as it is)")
+    ends = []
+    for name, val, from_initial in (("v_start", v_start, getattr(initial, "v_start", None)),
+                                    ("v_end", v_end, getattr(initial, "v_end", None))):
+        if val is None:
+            val = 0.0 if from_initial is None else from_initial
+        elif from_initial is not None and not abs(float(val) - from_initial) <= 1e-6:
+            raise ValueError(f"{name}={val!r} m/s differs from the initial guess's "
+                             f"{from_initial:.6g} m/s; give the speed the DP used "
+                             f"(initial.options['{name}_m_s']) or leave {name} unset")
+        ends.append(val)
+    _check_boundary(vehicle, segment, *ends)
+    v_s, v_e = (float(x) for x in ends)
     L, n = float(segment.length_m), int(n_intervals)
     h = L / n
     m = vehicle.effective_mass_kg
@@ -2272,8 +2353,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     vm = 0.5 * (va + vb)
     a = (vb**2 - va**2) / (2 * h)
     dt = 2 * h / (va + vb)
-    opti.subject_to(v[0] == 0)
-    opti.subject_to(v[n] == 0)
+    opti.subject_to(v[0] == v_s)
+    opti.subject_to(v[n] == v_e)
     opti.subject_to(opti.bounded(0.02, v[1:n], v_top))
     r_run = A + B * vm + C * 0.5 * (va**2 + vb**2)  # the C term's exact distance mean
     opti.subject_to(m * a == ft - fe - ff - r_run - G)
@@ -2283,6 +2364,10 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     kmh = 3.6 * vm
     f_adh = 0.24 * (8 + 0.1 * kmh) / (8 + 0.2 * kmh) * mg_cos
     opti.subject_to(ft <= f_adh)
+    if vehicle.traction_force_N is not None:
+        opti.subject_to(ft <= vehicle.traction_force_N)
+    if vehicle.friction_force_N is not None:
+        opti.subject_to(ff <= vehicle.friction_force_N)
     opti.subject_to(ft * vm <= p_trac)  # the limits at the mean speed, as edge_energy
     opti.subject_to(a <= vehicle.accel_limit)
     opti.subject_to(-a <= vehicle.decel_limit)
@@ -2312,10 +2397,11 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
         v0 = np.interp(s_nodes, initial.profile.s.to_numpy(), initial.profile.v.to_numpy())
     else:
         v_c = min(1.25 * L / float(running_time_s), v_top)
-        v0 = np.minimum.reduce([np.full(n + 1, v_c), np.sqrt(2 * 0.6 * s_nodes),
-                                np.sqrt(2 * 0.6 * (L - s_nodes))])
+        v0 = np.minimum.reduce([np.full(n + 1, max(v_c, v_s, v_e)),
+                                np.sqrt(v_s**2 + 2 * 0.6 * s_nodes),
+                                np.sqrt(v_e**2 + 2 * 0.6 * (L - s_nodes))])
     v0 = np.clip(v0, 0.05, v_top)
-    v0[0] = v0[-1] = 0.0
+    v0[0], v0[-1] = v_s, v_e
     opti.set_initial(v, v0)
     a0 = (v0[1:]**2 - v0[:-1]**2) / (2 * h)
     vm0 = 0.5 * (v0[1:] + v0[:-1])
@@ -2342,7 +2428,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     return dict(time_s=float(np.sum(dts)), net_energy_J=traction - used_e,
                 traction_energy_J=traction, regen_energy_J=float(np.sum(p * dts)),
                 objective_J=float(sol.value(opti.f)) * 1e6, solve_s=solve_s,
-                status=sol.stats()["return_status"], s=s_nodes, v=vv)
+                status=sol.stats()["return_status"], s=s_nodes, v=vv, v_start_m_s=v_s,
+                v_end_m_s=v_e, kinetic_change_J=0.5 * m * (v_e**2 - v_s**2))
 
 
 
@@ -2419,7 +2506,11 @@ def line_comparison(vehicle: Vehicle | None = None, line=None, factors=(1.0, 1.0
 def trip_totals(table: pd.DataFrame) -> pd.DataFrame:
     """Whole end-to-end trips per direction and strategy from :func:`line_comparison`, with
     ``extra_time_s`` and ``net_saving_MJ`` against ``"cbr"`` (the input of
-    :func:`aalrt.tradeoff.annual_estimate`; summed by :func:`aalrt.tradeoff.sum_trips`)."""
+    :func:`aalrt.tradeoff.annual_estimate`; summed by :func:`aalrt.tradeoff.sum_trips`).
+    :func:`compare_run`'s runs are all from standstill to standstill (its CBR baseline has no
+    boundary speeds), so the trips' kinetic energy is zero at both ends; a table of
+    :meth:`DrivingResult.summary` rows of runs entered or left at speed carries
+    ``kinetic_change_MJ``, which :func:`aalrt.tradeoff.sum_trips` sums too."""
     from .tradeoff import sum_trips
 
     return sum_trips(table.rename(columns={"strategy": "braking"}), "cbr")

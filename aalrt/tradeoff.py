@@ -90,11 +90,17 @@ def sum_trips(runs: pd.DataFrame, base: str) -> pd.DataFrame:
     """Sum a table of runs (one row per run and ``braking``) into whole trips per direction.
 
     Columns summed where present: time_s, braking_time_s, traction_MJ, regen_MJ, net_MJ,
-    coasting_m, braking_m; ``runs`` counts the rows. ``extra_time_s`` and ``net_saving_MJ``
-    are relative to the rows whose ``braking`` is ``base``.
+    coasting_m, braking_m, kinetic_change_MJ; ``runs`` counts the rows. ``extra_time_s`` and
+    ``net_saving_MJ`` are relative to the rows whose ``braking`` is ``base``.
+
+    Runs entered or left at speed (``v_start``/``v_end`` of :func:`aalrt.optimal_run`): a
+    run's net energy leaves out the kinetic energy it takes in and leaves behind, so a trip's
+    mechanical balance closes only with ``kinetic_change_MJ`` (one row per run, from
+    :meth:`aalrt.driving.DrivingResult.summary`), whose sum over consecutive runs is the
+    trip's M_ef (v_last^2 - v_first^2) / 2 -- zero for a trip from standstill to standstill.
     """
     cols = [c for c in ("time_s", "braking_time_s", "traction_MJ", "regen_MJ", "net_MJ",
-                        "coasting_m", "braking_m") if c in runs.columns]
+                        "coasting_m", "braking_m", "kinetic_change_MJ") if c in runs.columns]
     tot = (runs.groupby(["direction", "braking"], sort=False)
                .agg(runs=("run", "count"), **{c: (c, "sum") for c in cols}).reset_index())
     ref = tot[tot.braking == base].set_index("direction")

@@ -1,5 +1,6 @@
-"""Exact costing of the optimal-driving DP on profiled track (issue 18, part 1) and running-time
-targets that cannot be met as asked (issue 19, part 5).
+"""Exact costing of the optimal-driving DP on profiled track (issue 18, part 1), boundary speeds
+in the DP, flat_out, the ledger and the NLP check (issue 18, part 2), and running-time targets
+that cannot be met as asked (issue 19, part 5).
 
 Every returned path is re-costed by a fine integration of its motion (0.1 m steps, the track
 looked up at each step: :meth:`aalrt.driving.DrivingResult.recost`); the DP's own energy
@@ -17,10 +18,11 @@ import math
 import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import aalrt
-from aalrt.driving import minimum_running_time, optimal_run, optimal_runs
+from aalrt.driving import flat_out, minimum_running_time, optimal_run, optimal_runs
 from aalrt.line import Profile, Segment
 
 GRID = dict(ds=4.0, dv=0.2)
@@ -199,6 +201,136 @@ def test_boundary_speeds_out_of_range_are_refused(kw):
     name = next(iter(kw))
     with pytest.raises(ValueError, match=rf"{name} must be a speed in \[0, 19.4444\] m/s"):
         optimal_run(veh, PROFILES["constant"], running_time_s=90.0, **kw, **GRID)
+
+
+def _level(length=800.0):
+    return Segment("A", "B", float(length), 0.0, 0, "forward", None)
+
+
+def test_flat_out_from_speed_is_faster_and_meets_the_minimum_running_time():
+    """flat_out entered at 10 m/s and left at 6 m/s (given exactly: no grid) starts and ends
+    there and is faster than from standstill to standstill; the DP's minimum running time at
+    the same boundary speeds (the grid's nearest) agrees with it within 0.5 %, the tolerance
+    of test_driving.py::test_minimum_time_equals_flat_out for standstill runs."""
+    veh = aalrt.Vehicle.aalrt()
+    seg = _level()
+    still = flat_out(veh, seg, ds=0.5)
+    moving = flat_out(veh, seg, ds=0.5, v_start=10.0, v_end=6.0)
+    st = moving.steps
+    assert st.v_start.iloc[0] == 10.0 and st.v_end.iloc[-1] == 6.0
+    assert moving.options["v_start_m_s"] == 10.0 and moving.options["v_end_m_s"] == 6.0
+    assert moving.time_s < still.time_s
+    assert flat_out(veh, seg, ds=0.5, v_start=10.0).time_s < still.time_s
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 10 and 6 m/s are not grid speeds
+        t_dp = minimum_running_time(veh, seg, ds=1.0, dv=0.05, v_start=10.0, v_end=6.0)
+    assert t_dp == pytest.approx(moving.time_s, rel=5e-3)
+
+
+def test_ledger_closes_with_nonzero_end_speeds():
+    """With v_start != v_end the mechanical ledger closes only with the kinetic-energy change
+    (a row of its own, M_ef (v_end^2 - v_start^2) / 2): for the DP's optimum and for
+    flat_out; the work rows alone miss exactly that; summary() carries it, and summed over a
+    trip of two consecutive runs (0 -> 8 m/s -> 0) it telescopes to zero."""
+    veh = aalrt.Vehicle.aalrt()
+    m = veh.effective_mass_kg
+    seg = PROFILES["constant"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        dp = optimal_run(veh, seg, running_time_s=80.0, v_start=10.0, v_end=6.0, **GRID)
+    fo = flat_out(veh, seg, ds=0.5, v_start=10.0, v_end=6.0)
+    for res in (dp, fo):
+        v0, v1 = res.steps.v_start.iloc[0], res.steps.v_end.iloc[-1]
+        led = res.ledger()
+        dke = 0.5 * m * (v1**2 - v0**2)
+        assert led.kinetic_change_J == pytest.approx(dke, rel=1e-12) and dke < -1e6
+        assert abs(res.ledger_residual_J()) <= 1e-9 * res.traction_work_J
+        works = led.drop(["traction_work_J", "kinetic_change_J"]).sum()
+        assert led.traction_work_J - works == pytest.approx(dke, rel=1e-6)
+        assert res.summary()["kinetic_change_MJ"] == pytest.approx(dke / 1e6, rel=1e-12)
+    from aalrt.tradeoff import sum_trips
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 8 m/s: the grid's nearest speed, the same in both
+        first = optimal_run(veh, _level(600.0), time_penalty=4e4, v_end=8.0, **GRID)
+        second = optimal_run(veh, _level(600.0), time_penalty=4e4, v_start=8.0, **GRID)
+    rows = pd.DataFrame([dict(r.summary(), braking="optimal") for r in (first, second)])
+    assert rows.kinetic_change_MJ.iloc[0] > 0.1
+    trip = sum_trips(rows, "optimal")
+    assert abs(float(trip.kinetic_change_MJ.iloc[0])) < 1e-9
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(v_start=-1.0), r"v_start must be a speed in \[0, 19.4444\] m/s .*got -1.0"),
+    (dict(v_end=float("nan")), r"v_end must be a speed in \[0, 19.4444\] m/s .*got nan"),
+    (dict(v_start=30.0), r"v_start must be a speed in \[0, 19.4444\] m/s .*got 30.0"),
+    # 100 m from standstill: full traction reaches about 11 m/s, not 19
+    (dict(v_end=19.0), r"v_end=19 m/s cannot be reached .* must lie in \[0, \d+\.?\d*\] m/s"),
+    (dict(v_start=19.0), r"v_start=19 m/s is too fast .* must lie in \[0, \d+\.?\d*\] m/s"),
+])
+def test_flat_out_refuses_bad_boundary_speeds(kw, match):
+    veh = aalrt.Vehicle.aalrt()
+    with pytest.raises(ValueError, match=match):
+        flat_out(veh, _level(100.0), ds=0.5, **kw)
+
+
+@pytest.mark.parametrize("receptivity", [1.0, 0.0])
+def test_dp_and_nlp_agree_with_boundary_speeds(receptivity):
+    """An 800 m level run entered at 10 m/s and left at 6 m/s (the DP grid's nearest speeds,
+    which the NLP takes from the DP's result), constant model, 1.1 x flat-out's time: the
+    collocation NLP (200 intervals, from its own guess and from the DP's profile, the better
+    kept; at receptivity 0 from the DP's profile only) and the DP at 1 m / 0.05 m/s agree within 0.5 % of the larger of |net| and the
+    kinetic energy at line speed -- the bound of test_driving.py::test_collocation_nlp_agrees
+    for standstill runs (measured 0.15 % at receptivity 1, 0.19 % at 0, the DP above)."""
+    pytest.importorskip("casadi")
+    from aalrt.driving import optimal_run_nlp
+
+    veh = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = _level()
+    T = 1.1 * flat_out(veh, seg, ds=0.5, v_start=10.0, v_end=6.0).time_s
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        dp = optimal_run(veh, seg, running_time_s=T, receptivity=receptivity, ds=1.0,
+                         dv=0.05, v_start=10.0, v_end=6.0)
+    v0, v1 = dp.options["v_start_m_s"], dp.options["v_end_m_s"]
+    best = None
+    starts = [(None, dict(v_start=v0, v_end=v1)), (dp, {})]
+    if receptivity == 0.0:  # its own guess takes IPOPT ~10-20 s here; the warm start ~1 s
+        starts = starts[1:]
+    for init, kw in starts:
+        nlp = optimal_run_nlp(veh, seg, dp.time_s, receptivity, initial=init,
+                              smoothing_W=100.0, **kw)
+        assert nlp["v"][0] == pytest.approx(v0, abs=1e-9)
+        assert nlp["v"][-1] == pytest.approx(v1, abs=1e-9)
+        if nlp["status"] == "Solve_Succeeded" and (
+                best is None or nlp["net_energy_J"] < best["net_energy_J"]):
+            best = nlp
+    assert best is not None
+    assert best["time_s"] == pytest.approx(dp.time_s, rel=1e-6)
+    assert best["kinetic_change_J"] == pytest.approx(dp.kinetic_change_J, rel=1e-12)
+    scale = max(abs(dp.net_energy_J), veh.kinetic_energy_at_line_speed_J)
+    assert abs(best["net_energy_J"] - dp.net_energy_J) <= 5e-3 * scale
+
+
+def test_nlp_refuses_bad_boundary_speeds_and_profiled_runs():
+    pytest.importorskip("casadi")
+    from aalrt.driving import optimal_run_nlp
+
+    veh = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = _level()
+    with pytest.raises(ValueError, match=r"v_end must be a speed in \[0, 19.4444\] m/s"
+                                         r".*got 25.0"):
+        optimal_run_nlp(veh, seg, 70.0, v_end=25.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        dp = optimal_run(veh, seg, time_penalty=4e4, v_start=8.0, **GRID)
+    with pytest.raises(ValueError, match=r"v_start=10.0 m/s differs from the initial guess's "
+                                         r"8\.0\d* m/s"):
+        optimal_run_nlp(veh, seg, dp.time_s, initial=dp, v_start=10.0)
+    # a profiled run: the NLP would cost its mean gradient; refused, naming what varies
+    with pytest.raises(ValueError, match=r"constant track only; run .*stepped has a profile "
+                                         r"with gradient"):
+        optimal_run_nlp(veh, PROFILES["stepped"], 100.0)
 
 
 def test_an_early_result_says_so_and_a_string_time_is_refused():

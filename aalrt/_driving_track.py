@@ -136,25 +136,6 @@ def split_on_track(tp: TrackPieces, s_a, s_b, v_a, v_b, n_sub):
     return (parent, pa, pb, va, vb, ns, tp.force[idx], tp.gradient[idx], tp.tunnel[idx])
 
 
-def span_extremes(tp: TrackPieces, s_a, s_b):
-    """Over each span [s_a, s_b]: (largest track force [N], its gradient [degree], its
-    tunnel flag, smallest track force, its gradient, its tunnel flag)."""
-    s_a, s_b = np.asarray(s_a, dtype=float), np.asarray(s_b, dtype=float)
-    lo = tp.index(s_a)
-    hi = np.maximum(tp.index(s_b - 1e-9 * np.maximum(1.0, np.abs(s_b))), lo)
-    width = int(np.max(hi - lo)) + 1 if lo.size else 1
-    k = lo[..., None] + np.arange(width)
-    inside = k <= hi[..., None]
-    k = np.minimum(k, tp.n - 1)
-    f = tp.force[k]
-    i_max = np.argmax(np.where(inside, f, -np.inf), axis=-1)
-    i_min = np.argmin(np.where(inside, f, np.inf), axis=-1)
-    kmax = np.take_along_axis(k, i_max[..., None], -1)[..., 0]
-    kmin = np.take_along_axis(k, i_min[..., None], -1)[..., 0]
-    return (tp.force[kmax], tp.gradient[kmax], tp.tunnel[kmax],
-            tp.force[kmin], tp.gradient[kmin], tp.tunnel[kmin])
-
-
 def fine_recost(result, step_m: float = 0.1) -> dict:
     """Re-cost a driven path (a :class:`aalrt.driving.DrivingResult`) in steps of at most
     ``step_m``, with the track looked up at each step's midpoint.

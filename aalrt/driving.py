@@ -119,7 +119,6 @@ import pandas as pd
 
 from ._driving_track import (
     fine_recost,
-    span_extremes,
     split_on_track,
     track_pieces,
 )
@@ -729,8 +728,8 @@ class _Graph:
                     k_x = np.where(a_c * d_ > 0, (vb_**2 - va_**2) / (2 * a_c), np.inf)
                 add(j_idx, k_x, d_)
                 add(j_idx, k_x - self.ds, d_)  # the floor: k_x rounded down
-        # (c) the limit curves over d speed steps (a geometric set of d): full traction
-        # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
+        # (c) the limit curves over d speed steps (a geometric set of d): full traction, the
+        # deceleration limit, the electric brake's limit (the lattice's curves, _Lattice):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
         # (the curves' distances from the costing lattice, as the tables cost them)
         lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
@@ -964,7 +963,8 @@ class _Graph:
 
     def evaluate(self, path):
         """Energies and regimes of a path, piece by piece along the track (the same costing
-        as the tables: :func:`_edge_tables_on_track`)."""
+        as the tables: :meth:`_Lattice.rows`; rows in merged sections re-costed on the
+        pieces as they are, :func:`_exact_rows`)."""
         sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
         for i, j, k, d, mode in path:
             lat, ds_sec = self.table_track[self.row_of_stage[i]]
@@ -1002,81 +1002,6 @@ class _Graph:
         return t, c
 
 
-DV_CURVE = 0.5
-"""Speed step of the pieces of a limit curve (:func:`_traction_curve`, :func:`_brake_curve`).
-[m/s]"""
-
-
-def _curve_speeds(v_a, v_b, coarse=False):
-    """Equal speed steps of at most :data:`DV_CURVE` (at least ``N_SUB``) from v_a to v_b
-    (``coarse``: ``N_SUB`` steps, for the edge set's spans only)."""
-    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
-    if coarse:
-        return [v_a + (v_b - v_a) * (q / N_SUB) for q in range(N_SUB + 1)]
-    # per edge: its own number of pieces (the same whatever the batch), padded with
-    # zero-length pieces at v_b up to the batch's largest
-    n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / DV_CURVE - 1e-9), N_SUB)
-    n = int(np.max(n_e)) if np.size(n_e) else N_SUB
-    return [np.where(q >= n_e, v_b, v_a + (v_b - v_a) * (q / n_e)) for q in range(n + 1)]
-
-
-def _lowest(fun, u, w):
-    """The lowest of fun at u, w and their mean (a piece's bound on a limit)."""
-    return np.minimum(np.minimum(fun(u), fun(w)), fun(0.5 * (u + w)))
-
-
-def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
-    """Full traction from v_a up to v_b: piece speeds and distances.
-
-    Pieces of equal speed steps (:func:`_curve_speeds`), each at constant acceleration
-    a_q = min(accel_limit, lowest (F_T - R_b - R_track) / M_ef over the piece) (its ends and
-    mean speed): the tractive-effort curve followed, never exceeded inside a piece. Returns
-    (speeds, distances); a distance is inf where a_q <= 0.
-    """
-    m = vehicle.effective_mass_kg
-    speeds = _curve_speeds(v_a, v_b, coarse)
-    dists = []
-    for q in range(len(speeds) - 1):
-        u, w = speeds[q], speeds[q + 1]
-        spare = _lowest(lambda x: tractive_effort(x, gradient_deg, vehicle)
-                        - _resistance(x, vehicle, tunnel), u, w)
-        a_q = np.minimum(vehicle.accel_limit, (spare - track_force_N) / m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dists.append(np.where(a_q > 0, (w**2 - u**2) / (2 * np.where(a_q > 0, a_q, 1.0)),
-                                  np.where(w == u, 0.0, np.inf)))
-    return speeds, dists
-
-
-def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
-    """Full electric braking from v_a to v_b: piece speeds and distances.
-
-    Pieces of equal speed steps (:func:`_curve_speeds`), each at the constant rate
-    a_q = min(decel_limit, lowest (F_e,max + R_b + R_track) / M_ef over the piece) with
-    F_e,max = :func:`aalrt.blending.electric_brake_limit` (capped at M_ef ``decel_limit``): the
-    power-limited electric brake followed, no friction anywhere inside a piece. On a descent
-    steeper than the brake can hold (a_q < 0) the train gains speed under it: v_b > v_a.
-    Returns (speeds, distances); a distance is inf where a_q has the wrong sign.
-    """
-    m = vehicle.effective_mass_kg
-    speeds = _curve_speeds(v_a, v_b, coarse)
-    dists = []
-
-    def hold(x):
-        f_e = np.minimum(electric_brake_limit(x, gradient_deg, vehicle), m * vehicle.decel_limit)
-        return f_e + _resistance(x, vehicle, tunnel)
-
-    for q in range(len(speeds) - 1):
-        u, w = speeds[q], speeds[q + 1]
-        # the brake needed, M_ef a_q - R_b(v) - R_track, stays within F_e,max(v) all along
-        # the piece (slowing, or gaining speed with a_q < 0) where a_q takes the lowest
-        # F_e,max + R_b over it
-        a_q = np.minimum(vehicle.decel_limit, (_lowest(hold, u, w) + track_force_N) / m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = (u**2 - w**2) / (2 * np.where(a_q != 0, a_q, 1.0))
-        dists.append(np.where((a_q != 0) & (x > 0), x, np.where(w == u, 0.0, np.inf)))
-    return speeds, dists
-
-
 REALISATIONS = ("constant rate", "limit rate", "electric limit")
 """How an edge is driven (``mode`` 0, 1, 2): at constant acceleration; at the limit rate
 (full traction along the tractive-effort curve, then holding v_b; or holding v_a, then
@@ -1090,89 +1015,6 @@ def _resistance(vm, vehicle, tunnel):
     if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
         r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
     return r
-
-
-def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode, tunnel=0.0):
-    """Pieces of edges: list of (s_start, s_end, v_start, v_end, n_sub), relative to each
-    edge's start, zero-length pieces included (callers drop them).
-
-    ``mode`` (per edge, :data:`REALISATIONS`): 0, the whole edge at constant acceleration;
-    1, accelerating, full traction along the tractive-effort curve (:func:`_traction_curve`,
-    one piece per sub-step) up to v_b, then holding v_b; braking, holding v_a, then braking at
-    the deceleration limit down to v_b; 2, the electric brake at its limit
-    (:func:`_brake_curve`, one piece per sub-step): slowing, holding v_a first; gaining speed
-    on a descent, holding v_b after. Where the limit
-    rate cannot make the change within the edge the realisation is infeasible: its pieces are
-    then returned as for mode 0 and ``ok`` (second value) is False.
-    """
-    v_a, v_b, d = (np.asarray(x, dtype=float) for x in (v_a, v_b, d))
-    mode = np.broadcast_to(np.asarray(mode), v_a.shape)
-    gr = np.broadcast_to(gradient_deg, v_a.shape).astype(float)
-    tf = np.broadcast_to(track_force_N, v_a.shape).astype(float)
-    up, down = v_b > v_a, v_b < v_a
-    tn = np.broadcast_to(tunnel, v_a.shape).astype(float)
-    def on(subset, curve, v_to):
-        """A limit curve on the edges of ``subset`` only (speeds and distances per piece,
-        full-size: v_a and inf elsewhere)."""
-        idx = np.flatnonzero(subset)
-        if not idx.size:
-            return [v_a, v_a], [np.full(v_a.shape, np.inf)]
-        sp, di = curve(vehicle, v_a[idx], v_to[idx], gr[idx], tf[idx], tn[idx])
-        speeds, dists = [], []
-        for x in sp:
-            full = v_a.copy()
-            full[idx] = x
-            speeds.append(full)
-        for x in di:
-            full = np.full(v_a.shape, np.inf)
-            full[idx] = x
-            dists.append(full)
-        return speeds, dists
-
-    speeds, dists = on(up & (mode == 1), _traction_curve, v_b)
-    d_up = np.sum(dists, axis=0)
-    d_dn = (v_a**2 - v_b**2) / (2 * vehicle.decel_limit)
-    el = (mode == 2) & (up | down)
-    if vehicle.regen_model == "wang_rakha":
-        el = np.zeros_like(el)
-    e_speeds, e_dists = on(el, _brake_curve, v_b)
-    d_el = np.sum(e_dists, axis=0)
-    d_lim = np.where(up & (mode == 1), d_up,
-                     np.where(down & (mode == 1), d_dn, np.where(el, d_el, np.inf)))
-    ok = np.isfinite(d_lim) & (d_lim <= d * (1 + 1e-12))
-    use = (mode > 0) & ok & (up | down)
-    lim_dn = use & down & (mode == 1)
-    el_dn = use & el & down
-    el_up = use & el & up
-    zero = np.zeros_like(d)
-    pieces = []
-    # braking: hold v_a first
-    hold_end = np.where(lim_dn, np.maximum(d - d_dn, 0.0),
-                        np.where(el_dn, np.maximum(d - d_el, 0.0), 0.0))
-    pieces.append((zero, hold_end, v_a, v_a, 1))  # a hold: one sub-step is exact
-    # constant rate (mode 0 or infeasible), or the braking at the deceleration limit
-    c_start = np.where(lim_dn, hold_end, 0.0)
-    c_end = np.where(use, np.where(lim_dn, d, 0.0), d)
-    pieces.append((c_start, c_end, v_a, v_b, N_SUB))
-    # accelerating: the traction curve, then hold v_b
-    tr_up = use & up & (mode == 1)
-    pos = zero.copy()
-    for q in range(len(dists)):
-        length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
-        pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
-        pos = pos + length
-    pieces.append((pos, np.where(tr_up, d, pos), v_b, v_b, 1))
-    # electric-limit braking: after the hold (slowing), or before holding v_b (gaining speed
-    # under the brake on a descent)
-    el_any = el_dn | el_up
-    pos = hold_end.copy()
-    for q in range(len(e_dists)):
-        length = np.where(el_any, np.where(np.isfinite(e_dists[q]), e_dists[q], 0.0), 0.0)
-        end = np.where(el_dn & (q == len(e_dists) - 1), d, pos + length)  # close on the node
-        pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
-        pos = end
-    pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, 1))
-    return pieces, ok
 
 
 DV_SUB = 1.0
@@ -1198,90 +1040,6 @@ def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
     for key in ("force", "electric_force", "friction_force"):
         np.add.at(out[key], parent, e[key] * (pb - pa))
         out[key] /= np.where(sb > sa, sb - sa, 1.0)
-    return out
-
-
-def _cost_on_track(vehicle, tp, s0, va, vb, d, mode, receptivity, parts=False, pieces=None):
-    """Cost of edges driven under realisation ``mode`` (:data:`REALISATIONS`, per edge),
-    each edge starting at s0 on the track ``tp`` (:class:`TrackPieces`).
-
-    The realisation's motion (:func:`_edge_pieces`; the limit curves computed with the
-    largest track force on the edge's span for full traction and the smallest for the
-    electric brake, so that the curve is within the limits all along) is split at the
-    track's breakpoints (:func:`aalrt._driving_track.split_on_track`) and each part is
-    costed by :func:`edge_energy` with its own track force, gradient and tunnel.
-    ``pieces``: the index of one piece of track that holds every edge (a constant window).
-
-    Returns (ok, cost [J], time [s]) per edge, or with ``parts`` the energies of every part
-    and its (s_start, s_end, v_start, v_end), in order along the path.
-    """
-    va, vb, d, s0 = (np.asarray(x, dtype=float) for x in (va, vb, d, s0))
-    mode = np.broadcast_to(np.asarray(mode), va.shape)
-    if pieces is not None:
-        f, g, u = tp.force[pieces], tp.gradient[pieces], tp.tunnel[pieces]
-        fmax = fmin = np.full(va.shape, f)
-        gmax = gmin = np.full(va.shape, g)
-        umax = umin = np.full(va.shape, u)
-    else:
-        fmax, gmax, umax, fmin, gmin, umin = span_extremes(tp, s0, s0 + d)
-    el = mode == 2
-    pcs, ok = _edge_pieces(vehicle, va, vb, d, np.where(el, gmin, gmax),
-                           np.where(el, fmin, fmax), mode, np.where(el, umin, umax))
-    ok = ok | (mode == 0)
-    n_e = va.size
-    cols = [[] for _ in range(7)]
-    for n, (sa, sb, xa, xb, n_sub) in enumerate(pcs):
-        has = np.flatnonzero(sb - sa > 1e-9)
-        for c, x in zip(cols, (has, np.full(has.size, n), s0[has] + sa[has], s0[has] + sb[has],
-                               xa[has], xb[has], np.full(has.size, n_sub)), strict=True):
-            c.append(x)
-    edge, piece, sa, sb, xa, xb, ns = (np.concatenate(c) for c in cols)
-    if pieces is not None:  # one piece of track: nothing to split
-        parent = np.arange(edge.size)
-        tf = np.full(edge.size, tp.force[pieces])
-        gr = np.full(edge.size, tp.gradient[pieces])
-        tn = np.full(edge.size, tp.tunnel[pieces])
-    else:
-        parent, sa, sb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, xa, xb, ns)
-    edge, piece = edge[parent], piece[parent]
-    order = np.lexsort((np.arange(edge.size), piece, edge))
-    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[order] for x in (edge, sa, sb, xa, xb, ns, tf,
-                                                              gr, tn))
-    keep = sb - sa > 1e-9
-    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[keep] for x in (edge, sa, sb, xa, xb, ns, tf,
-                                                             gr, tn))
-    e = None
-    for n_sub in np.unique(ns).tolist():
-        sel = ns == n_sub
-        ep = edge_energy(vehicle, xa[sel], xb[sel], sb[sel] - sa[sel], gr[sel], tf[sel],
-                         receptivity, n_sub=int(n_sub), tunnel_fraction=tn[sel],
-                         dv_sub=DV_SUB)
-        if e is None:
-            e = {key: np.zeros(sa.size, dtype=val.dtype) for key, val in ep.items()}
-        for key, val in ep.items():
-            e[key][sel] = val
-    if parts:
-        return e, sa, sb, xa, xb
-    bad = np.zeros(n_e, dtype=bool)
-    np.logical_or.at(bad, edge, ~e["ok"])
-    ok = ok & ~bad
-    cost, time = np.zeros(n_e), np.zeros(n_e)
-    np.add.at(cost, edge, np.where(e["ok"], e["cost"], 0.0))
-    np.add.at(time, edge, np.where(e["ok"], e["dt"], 0.0))
-    return ok, np.where(ok, cost, np.inf), np.where(ok, time, np.inf)
-
-
-def _edge_tables_on_track(vehicle, tp, s0, va, vb, d, receptivity, pieces=None):
-    """(cost [J], time [s]) of every edge under each realisation of :data:`REALISATIONS` (inf
-    where infeasible), each edge from s0 on the track ``tp``: three (cost, time) pairs."""
-    out = []
-    for mode in (0, 1, 2):
-        sub = np.arange(va.size) if mode == 0 else np.flatnonzero(vb != va)
-        c, t = np.full(va.size, np.inf), np.full(va.size, np.inf)
-        if sub.size:
-            _ok, c[sub], t[sub] = _cost_on_track(vehicle, tp, s0[sub], va[sub], vb[sub],
-                                                 d[sub], mode, receptivity, pieces=pieces)
-        out.append((c, t))
     return out
 
 

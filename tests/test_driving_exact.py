@@ -279,9 +279,10 @@ def test_dp_and_nlp_agree_with_boundary_speeds(receptivity):
     """An 800 m level run entered at 10 m/s and left at 6 m/s (the DP grid's nearest speeds,
     which the NLP takes from the DP's result), constant model, 1.1 x flat-out's time: the
     collocation NLP (200 intervals, from its own guess and from the DP's profile, the better
-    kept; at receptivity 0 from the DP's profile only) and the DP at 1 m / 0.05 m/s agree within 0.5 % of the larger of |net| and the
-    kinetic energy at line speed -- the bound of test_driving.py::test_collocation_nlp_agrees
-    for standstill runs (measured 0.15 % at receptivity 1, 0.19 % at 0, the DP above)."""
+    kept; at receptivity 0 from the DP's profile only) and the DP at 1 m / 0.05 m/s agree
+    within 0.5 % of the larger of |net| and the kinetic energy at line speed -- the bound of
+    test_driving.py::test_collocation_nlp_agrees for standstill runs (measured 0.15 % at
+    receptivity 1, 0.19 % at 0, the DP above)."""
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 

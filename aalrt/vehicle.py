@@ -539,11 +539,11 @@ class Vehicle:
                                               passenger load)
         rho                                   ``rotary_mass_coefficient``  all
                                               = 1 + rho
-        max traction power / force            ``traction_power_W`` /     sim, dp, nlp
-                                              ``traction_force_N``       (nlp: power only)
+        max traction power / force            ``traction_power_W`` /     sim, dp, nlp (brk:
+                                              ``traction_force_N``       default v0 only)
         max reg braking power / force         ``regen_power_W`` /        brk, sim, dp, nlp
                                               ``regen_force_N``
-        max pn braking force                  ``friction_force_N``       brk, sim, dp
+        max pn braking force                  ``friction_force_N``       brk, sim, dp, nlp
         max acceleration                      ``accel_limit``            sim, dp, nlp
         max deceleration                      ``decel_limit``            all
         max speed                             ``line_speed``             all
@@ -552,7 +552,7 @@ class Vehicle:
         efficiency reg brake                  ``regen_constant``         all
                                               (``regen_model=
                                               "constant"``)
-        tunnel resistance                     ``tunnel_factor``          sim, brk (zone)
+        tunnel resistance                     ``tunnel_factor``          sim, brk (zone), dp
         length, num coaches, num seats        ``geometry``               none
         ====================================  =========================  ==================
 
@@ -560,8 +560,10 @@ class Vehicle:
         the train has *none* (every newton of braking must be electric); an omitted field
         leaves it unlimited (``None``). ``brk`` and ``sim`` bound each step's braking by
         the electric brake's limit plus it (the train brakes earlier where that is below
-        ``decel_limit``), ``dp`` checks it on every edge; ``nlp`` puts any braking force
-        beyond the electric brake's limit on an unlimited friction brake.
+        ``decel_limit``), ``dp`` checks it on every edge, ``nlp`` bounds its friction force
+        by it. ``brk`` reads the traction limits only for its default start speed (the
+        balancing speed, where no ``v0`` is given). The track's fields and which solver
+        reads each: :mod:`aalrt.io.ttobench`.
         When ``max acceleration`` / ``max deceleration`` are omitted they
         are the force limits: max traction force / M_ef and (max reg + pn braking force) /
         M_ef. The efficiencies are both 1 when the file gives none; there is no auxiliary

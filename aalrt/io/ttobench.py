@@ -48,6 +48,77 @@ Journeys (:func:`read_journey`)
 
 ``strict=False`` relaxes only the checks that do not change what the file means: unknown
 fields, unknown metadata keys, and the id/file-name match.
+
+Which solver reads which field
+------------------------------
+Checked against the code. ``dp``: :func:`aalrt.optimal_run` (and ``optimal_runs``,
+``minimum_running_time``, ``optimal_front``, and the off-grid :func:`aalrt.driving.flat_out`);
+``nlp``: the check :func:`aalrt.driving.optimal_run_nlp`; ``brk``: the braking solvers
+(:class:`aalrt.BrakingProblem` / :func:`aalrt.solve`, on the braking zone of
+:func:`aalrt.braking.braking_zone`); ``sim``: :func:`aalrt.run.simulate_run` (its approach,
+then ``brk`` for the final braking). Every field not listed is validated and ignored.
+
+Track (through :meth:`aalrt.Line.from_ttobench`; one :class:`aalrt.Segment` per pair of
+neighbouring stops, with its :class:`aalrt.line.Profile`):
+
+=====================  =================================================================
+field                  read by
+=====================  =================================================================
+stops                  all: the runs (``nlp`` only their length)
+speed limits           ``dp``, ``sim`` (at every position); ``brk`` (the braking start speed
+                       fits the limits of the zone); ``nlp`` only a run with one limit
+gradients              ``dp``, ``sim`` (piece by piece), ``brk`` (per braking step on the
+                       zone); ``nlp`` only a run of one gradient
+curvatures             ``dp``, ``sim`` (curve resistance, a clothoid in pieces), ``brk`` (the
+                       zone's curve force as an equivalent gradient); ``nlp``: none allowed
+tunnels (position,     ``dp``, ``sim``, ``brk`` (the tunnel share of each step or zone,
+length)                times the vehicle's ``tunnel_factor``); ``nlp``: none allowed
+tunnels (cross         ignored: the train's ``tunnel_factor`` is fixed when it is read
+section)               (:meth:`aalrt.Vehicle.from_ttobench`, ``tunnel_cross_section_m2``)
+metadata.description   the stop names only (``Stops: ...``)
+metadata (other),      ignored (``id`` names the line)
+altitude, ETCS data
+=====================  =================================================================
+
+``nlp`` refuses a run whose profile has more than one gradient or speed limit, a curve or a
+tunnel (ValueError) rather than costing its mean gradient.
+
+Train (through :func:`train_vehicle_kwargs` / :meth:`aalrt.Vehicle.from_ttobench`):
+
+=============================  ============================  ==============================
+field                          Vehicle field                 read by
+=============================  ============================  ==============================
+mass, rho                      ``tare_mass_kg``,             all
+                               ``rotary_mass_coefficient``
+max speed                      ``line_speed``                all
+rolling resistance r0, r1, r2  ``davis``                     all
+max deceleration               ``decel_limit``               all
+efficiency reg brake           ``regen_constant``            all (``regen_model``
+                                                             ``"constant"``)
+max reg braking power, force   ``regen_power_W``,            all (the electric brake's
+                               ``regen_force_N``             limit)
+max traction power, force      ``traction_power_W``,         ``dp``, ``sim``, ``nlp``;
+                               ``traction_force_N``          ``brk`` only for its default
+                                                             start speed (the balancing
+                                                             speed, when no ``v0`` is given)
+max acceleration               ``accel_limit``               ``dp``, ``sim``, ``nlp``
+efficiency traction            ``transfer_efficiency``       ``dp``, ``sim``, ``nlp`` (supply
+                                                             energy = wheel work / it)
+max pn braking force           ``friction_force_N``          ``dp``, ``sim``, ``brk``,
+                                                             ``nlp``; 0: no friction brake,
+                                                             omitted: unlimited
+tunnel resistance              ``tunnel_factor``             ``dp``, ``sim``, ``brk`` (in
+                                                             tunnels only; ``nlp`` has none)
+length, num coaches, num       ``geometry``                  none
+seats; ETCS braking data
+=============================  ============================  ==============================
+
+Journey (:func:`read_journey`): no solver reads a journey. :meth:`Journey.sections` turns its
+timing points into runs between stops with running-time windows (``running_time_min_s``,
+``running_time_max_s``) for the user to pass to ``dp`` (``running_time_s``); the speed and
+time constraints of intermediate timing points that are not stops are validated and
+ignored (every section is driven from standstill to standstill unless the caller gives
+``v_start`` / ``v_end``).
 """
 
 from __future__ import annotations

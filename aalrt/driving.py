@@ -119,7 +119,6 @@ import pandas as pd
 
 from ._driving_track import (
     fine_recost,
-    span_extremes,
     split_on_track,
     track_pieces,
 )
@@ -400,7 +399,7 @@ class DrivingResult:
     method : str
         ``"optimal"`` or ``"flat-out"``.
     time_s : float
-        Running time, standstill to standstill. [s]
+        Running time, from ``v_start`` to ``v_end`` (standstill to standstill by default). [s]
     traction_energy_J : float
         Supply energy for traction, traction work / eta_t. [J]
     regen_energy_J : float
@@ -408,7 +407,10 @@ class DrivingResult:
     regen_used_J : float
         Of it, what saves supply energy: the auxiliaries' share + receptivity x the rest. [J]
     net_energy_J : float
-        traction_energy_J - regen_used_J: the objective. [J]
+        traction_energy_J - regen_used_J: the objective. [J] With non-zero boundary speeds
+        it is the energy of the run alone: the kinetic energy the train enters with and
+        leaves with is not in it (:meth:`ledger`'s ``kinetic_change_J`` and
+        ``summary()["kinetic_change_MJ"]`` carry it).
     aux_energy_J : float
         The auxiliaries' draw P_aux T over the run (not in the objective; constant at given T).
         [J]
@@ -473,8 +475,11 @@ class DrivingResult:
         return pd.concat([head, body], ignore_index=True)
 
     def ledger(self) -> pd.Series:
-        """Mechanical energy ledger. [J]; traction work = the sum of the other rows
-        (kinetic energy is zero at both ends), and electric work = regen + conversion loss."""
+        """Mechanical energy ledger. [J]; traction work = the sum of the other rows, which
+        include ``kinetic_change_J`` = M_ef (v_end^2 - v_start^2) / 2, the kinetic energy the
+        run leaves the train with minus what it started with (0 from standstill to
+        standstill; negative when it ends slower than it started); electric work = regen +
+        conversion loss."""
         st = self.steps
         return pd.Series({
             "traction_work_J": self.traction_work_J,
@@ -483,16 +488,29 @@ class DrivingResult:
             "electric_brake_work_J": float(st.electric_work_J.sum()),
             "friction_brake_work_J": float(st.friction_work_J.sum()),
             "holding_brake_work_J": 0.0,
+            "kinetic_change_J": self.kinetic_change_J,
         })
 
+    @property
+    def v_start(self) -> float:
+        """Speed at the run's start. [m/s]"""
+        return float(self.steps.v_start.iloc[0])
+
+    @property
+    def v_end(self) -> float:
+        """Speed at the run's end. [m/s]"""
+        return float(self.steps.v_end.iloc[-1])
+
+    @property
+    def kinetic_change_J(self) -> float:
+        """M_ef (v_end^2 - v_start^2) / 2: kinetic energy gained over the run. [J]"""
+        return 0.5 * self.vehicle.effective_mass_kg * (self.v_end ** 2 - self.v_start ** 2)
+
     def ledger_residual_J(self) -> float:
-        """traction work - (running + grade + electric + friction work) + kinetic energy
-        change. [J]; zero to round-off."""
+        """traction work - (running + grade + electric + friction work + kinetic energy
+        change), from the rows of :meth:`ledger`. [J]; zero to round-off."""
         led = self.ledger()
-        m = self.vehicle.effective_mass_kg
-        st = self.steps
-        dke = 0.5 * m * (float(st.v_end.iloc[-1]) ** 2 - float(st.v_start.iloc[0]) ** 2)
-        return float(led.traction_work_J - led.drop("traction_work_J").sum() - dke)
+        return float(led.traction_work_J - led.drop("traction_work_J").sum())
 
     def recost(self, step_m: float = 0.1) -> dict:
         """The path re-costed by a fine integration of its motion, the track looked up every
@@ -518,7 +536,10 @@ class DrivingResult:
         minimised over its edge tables (equal to ``net_MJ`` but where runs of short track
         pieces were merged, ``merged_sections`` > 0: there the DP costs its mean track and
         the result reports the path costed on the pieces); ``time_short_s`` (target minus
-        time where a target was given: > 0 early, < 0 late)."""
+        time where a target was given: > 0 early, < 0 late); ``v_start_m_s``,
+        ``v_end_m_s`` and ``kinetic_change_MJ`` (M_ef (v_end^2 - v_start^2) / 2), which
+        telescopes to the whole trip's when consecutive runs' rows are summed
+        (:func:`aalrt.tradeoff.sum_trips`)."""
         seg = self.segment
         rc = self.recost()
         dp_net = self.options.get("dp_net_energy_J", self.net_energy_J)
@@ -535,7 +556,9 @@ class DrivingResult:
                     dp_net_MJ=dp_net / 1e6, recost_net_MJ=rc["net_energy_J"] / 1e6,
                     recost_diff_pct=100 * (rc["net_energy_J"] - self.net_energy_J) / scale,
                     merged_sections=self.options.get("merged_sections", 0),
-                    time_short_s=self.options.get("time_short_s"))
+                    time_short_s=self.options.get("time_short_s"),
+                    v_start_m_s=self.v_start, v_end_m_s=self.v_end,
+                    kinetic_change_MJ=self.kinetic_change_J / 1e6)
 
     def __repr__(self) -> str:
         return (f"DrivingResult({self.method!r}, {self.segment.label}, time={self.time_s:.1f} s, "
@@ -705,8 +728,8 @@ class _Graph:
                     k_x = np.where(a_c * d_ > 0, (vb_**2 - va_**2) / (2 * a_c), np.inf)
                 add(j_idx, k_x, d_)
                 add(j_idx, k_x - self.ds, d_)  # the floor: k_x rounded down
-        # (c) the limit curves over d speed steps (a geometric set of d): full traction
-        # (_traction_curve), the deceleration limit, the electric brake's limit (_brake_curve):
+        # (c) the limit curves over d speed steps (a geometric set of d): full traction, the
+        # deceleration limit, the electric brake's limit (the lattice's curves, _Lattice):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
         # (the curves' distances from the costing lattice, as the tables cost them)
         lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
@@ -940,7 +963,8 @@ class _Graph:
 
     def evaluate(self, path):
         """Energies and regimes of a path, piece by piece along the track (the same costing
-        as the tables: :func:`_edge_tables_on_track`)."""
+        as the tables: :meth:`_Lattice.rows`; rows in merged sections re-costed on the
+        pieces as they are, :func:`_exact_rows`)."""
         sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
         for i, j, k, d, mode in path:
             lat, ds_sec = self.table_track[self.row_of_stage[i]]
@@ -978,81 +1002,6 @@ class _Graph:
         return t, c
 
 
-DV_CURVE = 0.5
-"""Speed step of the pieces of a limit curve (:func:`_traction_curve`, :func:`_brake_curve`).
-[m/s]"""
-
-
-def _curve_speeds(v_a, v_b, coarse=False):
-    """Equal speed steps of at most :data:`DV_CURVE` (at least ``N_SUB``) from v_a to v_b
-    (``coarse``: ``N_SUB`` steps, for the edge set's spans only)."""
-    v_a, v_b = np.asarray(v_a, dtype=float), np.asarray(v_b, dtype=float)
-    if coarse:
-        return [v_a + (v_b - v_a) * (q / N_SUB) for q in range(N_SUB + 1)]
-    # per edge: its own number of pieces (the same whatever the batch), padded with
-    # zero-length pieces at v_b up to the batch's largest
-    n_e = np.maximum(np.ceil(np.abs(v_b - v_a) / DV_CURVE - 1e-9), N_SUB)
-    n = int(np.max(n_e)) if np.size(n_e) else N_SUB
-    return [np.where(q >= n_e, v_b, v_a + (v_b - v_a) * (q / n_e)) for q in range(n + 1)]
-
-
-def _lowest(fun, u, w):
-    """The lowest of fun at u, w and their mean (a piece's bound on a limit)."""
-    return np.minimum(np.minimum(fun(u), fun(w)), fun(0.5 * (u + w)))
-
-
-def _traction_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
-    """Full traction from v_a up to v_b: piece speeds and distances.
-
-    Pieces of equal speed steps (:func:`_curve_speeds`), each at constant acceleration
-    a_q = min(accel_limit, lowest (F_T - R_b - R_track) / M_ef over the piece) (its ends and
-    mean speed): the tractive-effort curve followed, never exceeded inside a piece. Returns
-    (speeds, distances); a distance is inf where a_q <= 0.
-    """
-    m = vehicle.effective_mass_kg
-    speeds = _curve_speeds(v_a, v_b, coarse)
-    dists = []
-    for q in range(len(speeds) - 1):
-        u, w = speeds[q], speeds[q + 1]
-        spare = _lowest(lambda x: tractive_effort(x, gradient_deg, vehicle)
-                        - _resistance(x, vehicle, tunnel), u, w)
-        a_q = np.minimum(vehicle.accel_limit, (spare - track_force_N) / m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dists.append(np.where(a_q > 0, (w**2 - u**2) / (2 * np.where(a_q > 0, a_q, 1.0)),
-                                  np.where(w == u, 0.0, np.inf)))
-    return speeds, dists
-
-
-def _brake_curve(vehicle, v_a, v_b, gradient_deg, track_force_N, tunnel=0.0, coarse=False):
-    """Full electric braking from v_a to v_b: piece speeds and distances.
-
-    Pieces of equal speed steps (:func:`_curve_speeds`), each at the constant rate
-    a_q = min(decel_limit, lowest (F_e,max + R_b + R_track) / M_ef over the piece) with
-    F_e,max = :func:`aalrt.blending.electric_brake_limit` (capped at M_ef ``decel_limit``): the
-    power-limited electric brake followed, no friction anywhere inside a piece. On a descent
-    steeper than the brake can hold (a_q < 0) the train gains speed under it: v_b > v_a.
-    Returns (speeds, distances); a distance is inf where a_q has the wrong sign.
-    """
-    m = vehicle.effective_mass_kg
-    speeds = _curve_speeds(v_a, v_b, coarse)
-    dists = []
-
-    def hold(x):
-        f_e = np.minimum(electric_brake_limit(x, gradient_deg, vehicle), m * vehicle.decel_limit)
-        return f_e + _resistance(x, vehicle, tunnel)
-
-    for q in range(len(speeds) - 1):
-        u, w = speeds[q], speeds[q + 1]
-        # the brake needed, M_ef a_q - R_b(v) - R_track, stays within F_e,max(v) all along
-        # the piece (slowing, or gaining speed with a_q < 0) where a_q takes the lowest
-        # F_e,max + R_b over it
-        a_q = np.minimum(vehicle.decel_limit, (_lowest(hold, u, w) + track_force_N) / m)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = (u**2 - w**2) / (2 * np.where(a_q != 0, a_q, 1.0))
-        dists.append(np.where((a_q != 0) & (x > 0), x, np.where(w == u, 0.0, np.inf)))
-    return speeds, dists
-
-
 REALISATIONS = ("constant rate", "limit rate", "electric limit")
 """How an edge is driven (``mode`` 0, 1, 2): at constant acceleration; at the limit rate
 (full traction along the tractive-effort curve, then holding v_b; or holding v_a, then
@@ -1066,89 +1015,6 @@ def _resistance(vm, vehicle, tunnel):
     if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
         r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
     return r
-
-
-def _edge_pieces(vehicle, v_a, v_b, d, gradient_deg, track_force_N, mode, tunnel=0.0):
-    """Pieces of edges: list of (s_start, s_end, v_start, v_end, n_sub), relative to each
-    edge's start, zero-length pieces included (callers drop them).
-
-    ``mode`` (per edge, :data:`REALISATIONS`): 0, the whole edge at constant acceleration;
-    1, accelerating, full traction along the tractive-effort curve (:func:`_traction_curve`,
-    one piece per sub-step) up to v_b, then holding v_b; braking, holding v_a, then braking at
-    the deceleration limit down to v_b; 2, the electric brake at its limit
-    (:func:`_brake_curve`, one piece per sub-step): slowing, holding v_a first; gaining speed
-    on a descent, holding v_b after. Where the limit
-    rate cannot make the change within the edge the realisation is infeasible: its pieces are
-    then returned as for mode 0 and ``ok`` (second value) is False.
-    """
-    v_a, v_b, d = (np.asarray(x, dtype=float) for x in (v_a, v_b, d))
-    mode = np.broadcast_to(np.asarray(mode), v_a.shape)
-    gr = np.broadcast_to(gradient_deg, v_a.shape).astype(float)
-    tf = np.broadcast_to(track_force_N, v_a.shape).astype(float)
-    up, down = v_b > v_a, v_b < v_a
-    tn = np.broadcast_to(tunnel, v_a.shape).astype(float)
-    def on(subset, curve, v_to):
-        """A limit curve on the edges of ``subset`` only (speeds and distances per piece,
-        full-size: v_a and inf elsewhere)."""
-        idx = np.flatnonzero(subset)
-        if not idx.size:
-            return [v_a, v_a], [np.full(v_a.shape, np.inf)]
-        sp, di = curve(vehicle, v_a[idx], v_to[idx], gr[idx], tf[idx], tn[idx])
-        speeds, dists = [], []
-        for x in sp:
-            full = v_a.copy()
-            full[idx] = x
-            speeds.append(full)
-        for x in di:
-            full = np.full(v_a.shape, np.inf)
-            full[idx] = x
-            dists.append(full)
-        return speeds, dists
-
-    speeds, dists = on(up & (mode == 1), _traction_curve, v_b)
-    d_up = np.sum(dists, axis=0)
-    d_dn = (v_a**2 - v_b**2) / (2 * vehicle.decel_limit)
-    el = (mode == 2) & (up | down)
-    if vehicle.regen_model == "wang_rakha":
-        el = np.zeros_like(el)
-    e_speeds, e_dists = on(el, _brake_curve, v_b)
-    d_el = np.sum(e_dists, axis=0)
-    d_lim = np.where(up & (mode == 1), d_up,
-                     np.where(down & (mode == 1), d_dn, np.where(el, d_el, np.inf)))
-    ok = np.isfinite(d_lim) & (d_lim <= d * (1 + 1e-12))
-    use = (mode > 0) & ok & (up | down)
-    lim_dn = use & down & (mode == 1)
-    el_dn = use & el & down
-    el_up = use & el & up
-    zero = np.zeros_like(d)
-    pieces = []
-    # braking: hold v_a first
-    hold_end = np.where(lim_dn, np.maximum(d - d_dn, 0.0),
-                        np.where(el_dn, np.maximum(d - d_el, 0.0), 0.0))
-    pieces.append((zero, hold_end, v_a, v_a, 1))  # a hold: one sub-step is exact
-    # constant rate (mode 0 or infeasible), or the braking at the deceleration limit
-    c_start = np.where(lim_dn, hold_end, 0.0)
-    c_end = np.where(use, np.where(lim_dn, d, 0.0), d)
-    pieces.append((c_start, c_end, v_a, v_b, N_SUB))
-    # accelerating: the traction curve, then hold v_b
-    tr_up = use & up & (mode == 1)
-    pos = zero.copy()
-    for q in range(len(dists)):
-        length = np.where(tr_up, np.where(np.isfinite(dists[q]), dists[q], 0.0), 0.0)
-        pieces.append((pos, pos + length, speeds[q], speeds[q + 1], 1))
-        pos = pos + length
-    pieces.append((pos, np.where(tr_up, d, pos), v_b, v_b, 1))
-    # electric-limit braking: after the hold (slowing), or before holding v_b (gaining speed
-    # under the brake on a descent)
-    el_any = el_dn | el_up
-    pos = hold_end.copy()
-    for q in range(len(e_dists)):
-        length = np.where(el_any, np.where(np.isfinite(e_dists[q]), e_dists[q], 0.0), 0.0)
-        end = np.where(el_dn & (q == len(e_dists) - 1), d, pos + length)  # close on the node
-        pieces.append((pos, end, e_speeds[q], e_speeds[q + 1], 1))
-        pos = end
-    pieces.append((pos, np.where(el_up, d, pos), v_b, v_b, 1))
-    return pieces, ok
 
 
 DV_SUB = 1.0
@@ -1174,90 +1040,6 @@ def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
     for key in ("force", "electric_force", "friction_force"):
         np.add.at(out[key], parent, e[key] * (pb - pa))
         out[key] /= np.where(sb > sa, sb - sa, 1.0)
-    return out
-
-
-def _cost_on_track(vehicle, tp, s0, va, vb, d, mode, receptivity, parts=False, pieces=None):
-    """Cost of edges driven under realisation ``mode`` (:data:`REALISATIONS`, per edge),
-    each edge starting at s0 on the track ``tp`` (:class:`TrackPieces`).
-
-    The realisation's motion (:func:`_edge_pieces`; the limit curves computed with the
-    largest track force on the edge's span for full traction and the smallest for the
-    electric brake, so that the curve is within the limits all along) is split at the
-    track's breakpoints (:func:`aalrt._driving_track.split_on_track`) and each part is
-    costed by :func:`edge_energy` with its own track force, gradient and tunnel.
-    ``pieces``: the index of one piece of track that holds every edge (a constant window).
-
-    Returns (ok, cost [J], time [s]) per edge, or with ``parts`` the energies of every part
-    and its (s_start, s_end, v_start, v_end), in order along the path.
-    """
-    va, vb, d, s0 = (np.asarray(x, dtype=float) for x in (va, vb, d, s0))
-    mode = np.broadcast_to(np.asarray(mode), va.shape)
-    if pieces is not None:
-        f, g, u = tp.force[pieces], tp.gradient[pieces], tp.tunnel[pieces]
-        fmax = fmin = np.full(va.shape, f)
-        gmax = gmin = np.full(va.shape, g)
-        umax = umin = np.full(va.shape, u)
-    else:
-        fmax, gmax, umax, fmin, gmin, umin = span_extremes(tp, s0, s0 + d)
-    el = mode == 2
-    pcs, ok = _edge_pieces(vehicle, va, vb, d, np.where(el, gmin, gmax),
-                           np.where(el, fmin, fmax), mode, np.where(el, umin, umax))
-    ok = ok | (mode == 0)
-    n_e = va.size
-    cols = [[] for _ in range(7)]
-    for n, (sa, sb, xa, xb, n_sub) in enumerate(pcs):
-        has = np.flatnonzero(sb - sa > 1e-9)
-        for c, x in zip(cols, (has, np.full(has.size, n), s0[has] + sa[has], s0[has] + sb[has],
-                               xa[has], xb[has], np.full(has.size, n_sub)), strict=True):
-            c.append(x)
-    edge, piece, sa, sb, xa, xb, ns = (np.concatenate(c) for c in cols)
-    if pieces is not None:  # one piece of track: nothing to split
-        parent = np.arange(edge.size)
-        tf = np.full(edge.size, tp.force[pieces])
-        gr = np.full(edge.size, tp.gradient[pieces])
-        tn = np.full(edge.size, tp.tunnel[pieces])
-    else:
-        parent, sa, sb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, xa, xb, ns)
-    edge, piece = edge[parent], piece[parent]
-    order = np.lexsort((np.arange(edge.size), piece, edge))
-    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[order] for x in (edge, sa, sb, xa, xb, ns, tf,
-                                                              gr, tn))
-    keep = sb - sa > 1e-9
-    edge, sa, sb, xa, xb, ns, tf, gr, tn = (x[keep] for x in (edge, sa, sb, xa, xb, ns, tf,
-                                                             gr, tn))
-    e = None
-    for n_sub in np.unique(ns).tolist():
-        sel = ns == n_sub
-        ep = edge_energy(vehicle, xa[sel], xb[sel], sb[sel] - sa[sel], gr[sel], tf[sel],
-                         receptivity, n_sub=int(n_sub), tunnel_fraction=tn[sel],
-                         dv_sub=DV_SUB)
-        if e is None:
-            e = {key: np.zeros(sa.size, dtype=val.dtype) for key, val in ep.items()}
-        for key, val in ep.items():
-            e[key][sel] = val
-    if parts:
-        return e, sa, sb, xa, xb
-    bad = np.zeros(n_e, dtype=bool)
-    np.logical_or.at(bad, edge, ~e["ok"])
-    ok = ok & ~bad
-    cost, time = np.zeros(n_e), np.zeros(n_e)
-    np.add.at(cost, edge, np.where(e["ok"], e["cost"], 0.0))
-    np.add.at(time, edge, np.where(e["ok"], e["dt"], 0.0))
-    return ok, np.where(ok, cost, np.inf), np.where(ok, time, np.inf)
-
-
-def _edge_tables_on_track(vehicle, tp, s0, va, vb, d, receptivity, pieces=None):
-    """(cost [J], time [s]) of every edge under each realisation of :data:`REALISATIONS` (inf
-    where infeasible), each edge from s0 on the track ``tp``: three (cost, time) pairs."""
-    out = []
-    for mode in (0, 1, 2):
-        sub = np.arange(va.size) if mode == 0 else np.flatnonzero(vb != va)
-        c, t = np.full(va.size, np.inf), np.full(va.size, np.inf)
-        if sub.size:
-            _ok, c[sub], t[sub] = _cost_on_track(vehicle, tp, s0[sub], va[sub], vb[sub],
-                                                 d[sub], mode, receptivity, pieces=pieces)
-        out.append((c, t))
     return out
 
 
@@ -1735,7 +1517,7 @@ def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
     """Shortest running time on the DP grid (flat-out driving). [s]
 
     The DP pass minimising time (energy as a tie-break). :func:`flat_out` gives the same
-    driving by direct integration, off the grid (from and to standstill only).
+    driving by direct integration, off the grid (with the same ``v_start``, ``v_end``).
     """
     if _graph_ is None:
         _check_boundary(vehicle, segment, v_start, v_end)
@@ -2165,28 +1947,40 @@ def optimal_front(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
 
 # -------------------------------------------------------------- flat-out
 def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
-             ds: float = 0.1) -> DrivingResult:
+             ds: float = 0.1, *, v_start: float = 0.0, v_end: float = 0.0) -> DrivingResult:
     """Flat-out driving off the grid: full traction, then full braking at the deceleration limit.
 
     The speed at each position is the lower of the full-traction curve from the start
-    (tractive effort and ``accel_limit``), the full-braking curve back from the end
-    (``decel_limit``, into the stop and ahead of every lower limit) and the speed limit,
-    integrated in steps of ``ds`` in v^2
-    (v_b^2 = v_a^2 + 2 a(v_a) ds). The minimum running time. [s]
+    (tractive effort and ``accel_limit``, from ``v_start``; running, grade, curve and tunnel
+    resistance at each step's midpoint), the full-braking curve back from
+    the end (``decel_limit``, into ``v_end`` and ahead of every lower limit) and the speed
+    limit, integrated in steps of ``ds`` in v^2 (v_b^2 = v_a^2 + 2 a(v_a) ds). The minimum
+    running time. [s]
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), used as given (no grid). Refused (ValueError naming the value and the allowed
+    range) outside [0, min(line speed, speed limit there)], and where the run cannot join
+    them: ``v_end`` above what full traction from ``v_start`` reaches by the end, or
+    ``v_start`` above what full braking at ``decel_limit`` can slow to ``v_end`` (and to the
+    lower limits on the way).
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, 0.05, None, None)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    v_start, v_end = float(v_start), float(v_end)
     L = float(segment.length_m)
     N = max(int(math.ceil(L / ds)), 1)
     s = np.linspace(0.0, L, N + 1)
     mid = 0.5 * (s[:-1] + s[1:])
     grad, lim_mid, rad = _track(segment, mid)
     tf = np.asarray(grade_resistance(grad, vehicle) + _curve_force(rad, vehicle), dtype=float)
+    tun = np.broadcast_to(np.asarray(segment.in_tunnel_at(mid), dtype=float), mid.shape)
     _, lim_node, _ = _track(segment, s)
     lim = np.minimum(lim_node, vehicle.line_speed)
     lim[:-1] = np.minimum(lim[:-1], lim_mid)
     m = vehicle.effective_mass_kg
     h = L / N
     fwd = np.zeros(N + 1)
+    fwd[0] = v_start
     for i in range(N):
         v = fwd[i]
         # mean-speed forces of a step at full traction, one fixed-point correction
@@ -2195,39 +1989,60 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
             vb = math.sqrt(max(v * v + 2 * a * h, 0.0))
             vm = 0.5 * (v + vb)
             f = float(tractive_effort(vm, grad[i], vehicle))
-            a = min((f - float(running_resistance(vm, vehicle)) - tf[i]) / m,
+            a = min((f - float(_resistance(vm, vehicle, tun[i])) - tf[i]) / m,
                     vehicle.accel_limit)
         fwd[i + 1] = min(math.sqrt(max(v * v + 2 * a * h, 0.0)), lim[i + 1])
-    bwd = np.empty(N + 1)  # braking at decel_limit into the stop and ahead of lower limits
-    bwd[N] = 0.0
+    bwd = np.empty(N + 1)  # braking at decel_limit into v_end and ahead of lower limits
+    bwd[N] = v_end
     for i in range(N - 1, -1, -1):
         bwd[i] = min(lim[i], math.sqrt(bwd[i + 1] ** 2 + 2 * vehicle.decel_limit * h))
+    tol = 1e-6
+    if fwd[N] < v_end - tol:
+        raise ValueError(f"v_end={v_end:g} m/s cannot be reached on run {segment.label}: full "
+                         f"traction from v_start={v_start:g} m/s reaches {fwd[N]:.4g} m/s by "
+                         f"its end ({L:g} m); v_end must lie in [0, {fwd[N]:.4g}] m/s here")
+    if bwd[0] < v_start - tol:
+        raise ValueError(f"v_start={v_start:g} m/s is too fast for run {segment.label}: "
+                         f"braking at decel_limit={vehicle.decel_limit:g} m/s^2 into "
+                         f"v_end={v_end:g} m/s (and the lower speed limits on the way) "
+                         f"allows at most {bwd[0]:.4g} m/s at the start; v_start must lie in "
+                         f"[0, {bwd[0]:.4g}] m/s here")
     v = np.minimum(np.minimum(fwd, bwd), lim)
-    v[0] = v[-1] = 0.0
-    e = edge_energy(vehicle, v[:-1], v[1:], np.full(N, h), grad, tf, r)
+    v[0], v[-1] = v_start, v_end
+    e = edge_energy(vehicle, v[:-1], v[1:], np.full(N, h), grad, tf, r, tunnel_fraction=tun)
     steps = _steps_frame(vehicle, e, s[:-1], s[1:], v[:-1], v[1:], h, 0.05)
-    return DrivingResult(segment, vehicle, "flat-out", steps, r, dict(ds_m=h))
+    return DrivingResult(segment, vehicle, "flat-out", steps, r,
+                         dict(ds_m=h, v_start_m_s=v_start, v_end_m_s=v_end))
 
 
 # ------------------------------------------------------- direct method (check)
 def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
                     receptivity: float = 1.0, n_intervals: int = 200, smoothing_W: float = 300.0,
-                    initial: DrivingResult | None = None, ipopt_options: dict | None = None
-                    ) -> dict:
+                    initial: DrivingResult | None = None, ipopt_options: dict | None = None,
+                    *, v_start: float | None = None, v_end: float | None = None) -> dict:
     """The same problem as a collocation NLP solved by CasADi + IPOPT: an independent check.
 
     Distance-based direct transcription on ``n_intervals`` equal intervals: node speeds v_n
-    (0 at both ends, at most the line speed and speed limit), per interval a traction force
+    (``v_start`` and ``v_end`` at the ends, at most the line speed and speed limit, at least
+    0.02 m/s inside), per interval a traction force
     F_t, an electric braking force F_e and a friction force F_f >= 0, constant over the
     interval, with M_ef (v_{n+1}^2 - v_n^2) / (2 h) = F_t - F_e - F_f - R_b(v_mean) - R_g and
     dt = 2 h / (v_n + v_{n+1}). Bounds, at each interval's mean speed as :func:`edge_energy`
-    evaluates them: F_t <= min(adhesion, eta P / v_mean) (SNCF adhesion), acceleration <=
-    ``accel_limit``, deceleration <= ``decel_limit``,
+    evaluates them: F_t <= min(adhesion, eta P / v_mean, ``traction_force_N``) (SNCF
+    adhesion), acceleration <= ``accel_limit``, deceleration <= ``decel_limit``,
+    F_f <= ``friction_force_N`` where the vehicle gives one (0: no friction brake),
     F_e <= the electric brake's limit (power, adhesion, fade-out under ``"physical"``,
     M_ef a_max). The regenerated power is that of :func:`aalrt.blending.regen_power` for the
     ``"physical"`` and ``"constant"`` models, the no-load loss's max(., 0) smoothed over
     ``smoothing_W``; the split between the electric and friction brakes is the NLP's choice
     (it never prefers friction where electric braking pays). Running time: sum(dt) = T.
+
+    ``v_start``, ``v_end``: the boundary speeds [m/s]. By default those of ``initial``
+    (a DP result: the speeds of its grid, ``options["v_start_m_s"]``/``["v_end_m_s"]``), else
+    0 (standstill); a value that differs from ``initial``'s by more than 1e-6 m/s is
+    refused, so that a check against the DP compares the same problem. Out of [0, min(line
+    speed, speed limit there)]: ValueError naming the value and the range. The net energy
+    is that of the run alone, as the DP's (the kinetic energy at the ends is not in it).
 
     Only constant-gradient runs without a track profile, the SNCF adhesion model and the
     ``"physical"``/``"constant"`` regeneration models; needs ``casadi``.
@@ -2235,7 +2050,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     Returns
     -------
     dict
-        time_s, net_energy_J, traction_energy_J, regen_energy_J, solve_s, status, s, v.
+        time_s, net_energy_J, traction_energy_J, regen_energy_J, solve_s, status, s, v,
+        v_start_m_s, v_end_m_s, kinetic_change_J.
     """
     import time as _time
 
@@ -2251,6 +2067,29 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
                          f"{vehicle.adhesion_model!r}")
     r = _check_inputs(vehicle, segment, receptivity, segment.length_m / n_intervals, 0.05,
                       running_time_s, None)
+    prof = getattr(segment, "profile", None)
+    if prof is not None:
+        varying = [name for name, bad in (
+            ("gradient", len(prof.gradient) > 1),
+            ("speed limit", len(prof.speed_limit) > 1),
+            ("curvature", bool(np.any(prof.curvature[:, 1:] != 0))),
+            ("tunnels", bool(prof.tunnels.size))) if bad]
+        if varying:
+            raise ValueError(f"optimal_run_nlp takes runs of constant track only; run "
+                             f"{segment.label} has a profile with {', '.join(varying)} "
+                             f"(use optimal_run, which costs the track as it is)")
+    ends = []
+    for name, val, from_initial in (("v_start", v_start, getattr(initial, "v_start", None)),
+                                    ("v_end", v_end, getattr(initial, "v_end", None))):
+        if val is None:
+            val = 0.0 if from_initial is None else from_initial
+        elif from_initial is not None and not abs(float(val) - from_initial) <= 1e-6:
+            raise ValueError(f"{name}={val!r} m/s differs from the initial guess's "
+                             f"{from_initial:.6g} m/s; give the speed the DP used "
+                             f"(initial.options['{name}_m_s']) or leave {name} unset")
+        ends.append(val)
+    _check_boundary(vehicle, segment, *ends)
+    v_s, v_e = (float(x) for x in ends)
     L, n = float(segment.length_m), int(n_intervals)
     h = L / n
     m = vehicle.effective_mass_kg
@@ -2272,8 +2111,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     vm = 0.5 * (va + vb)
     a = (vb**2 - va**2) / (2 * h)
     dt = 2 * h / (va + vb)
-    opti.subject_to(v[0] == 0)
-    opti.subject_to(v[n] == 0)
+    opti.subject_to(v[0] == v_s)
+    opti.subject_to(v[n] == v_e)
     opti.subject_to(opti.bounded(0.02, v[1:n], v_top))
     r_run = A + B * vm + C * 0.5 * (va**2 + vb**2)  # the C term's exact distance mean
     opti.subject_to(m * a == ft - fe - ff - r_run - G)
@@ -2283,6 +2122,10 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     kmh = 3.6 * vm
     f_adh = 0.24 * (8 + 0.1 * kmh) / (8 + 0.2 * kmh) * mg_cos
     opti.subject_to(ft <= f_adh)
+    if vehicle.traction_force_N is not None:
+        opti.subject_to(ft <= vehicle.traction_force_N)
+    if vehicle.friction_force_N is not None:
+        opti.subject_to(ff <= vehicle.friction_force_N)
     opti.subject_to(ft * vm <= p_trac)  # the limits at the mean speed, as edge_energy
     opti.subject_to(a <= vehicle.accel_limit)
     opti.subject_to(-a <= vehicle.decel_limit)
@@ -2312,10 +2155,11 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
         v0 = np.interp(s_nodes, initial.profile.s.to_numpy(), initial.profile.v.to_numpy())
     else:
         v_c = min(1.25 * L / float(running_time_s), v_top)
-        v0 = np.minimum.reduce([np.full(n + 1, v_c), np.sqrt(2 * 0.6 * s_nodes),
-                                np.sqrt(2 * 0.6 * (L - s_nodes))])
+        v0 = np.minimum.reduce([np.full(n + 1, max(v_c, v_s, v_e)),
+                                np.sqrt(v_s**2 + 2 * 0.6 * s_nodes),
+                                np.sqrt(v_e**2 + 2 * 0.6 * (L - s_nodes))])
     v0 = np.clip(v0, 0.05, v_top)
-    v0[0] = v0[-1] = 0.0
+    v0[0], v0[-1] = v_s, v_e
     opti.set_initial(v, v0)
     a0 = (v0[1:]**2 - v0[:-1]**2) / (2 * h)
     vm0 = 0.5 * (v0[1:] + v0[:-1])
@@ -2342,7 +2186,8 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     return dict(time_s=float(np.sum(dts)), net_energy_J=traction - used_e,
                 traction_energy_J=traction, regen_energy_J=float(np.sum(p * dts)),
                 objective_J=float(sol.value(opti.f)) * 1e6, solve_s=solve_s,
-                status=sol.stats()["return_status"], s=s_nodes, v=vv)
+                status=sol.stats()["return_status"], s=s_nodes, v=vv, v_start_m_s=v_s,
+                v_end_m_s=v_e, kinetic_change_J=0.5 * m * (v_e**2 - v_s**2))
 
 
 
@@ -2419,7 +2264,11 @@ def line_comparison(vehicle: Vehicle | None = None, line=None, factors=(1.0, 1.0
 def trip_totals(table: pd.DataFrame) -> pd.DataFrame:
     """Whole end-to-end trips per direction and strategy from :func:`line_comparison`, with
     ``extra_time_s`` and ``net_saving_MJ`` against ``"cbr"`` (the input of
-    :func:`aalrt.tradeoff.annual_estimate`; summed by :func:`aalrt.tradeoff.sum_trips`)."""
+    :func:`aalrt.tradeoff.annual_estimate`; summed by :func:`aalrt.tradeoff.sum_trips`).
+    :func:`compare_run`'s runs are all from standstill to standstill (its CBR baseline has no
+    boundary speeds), so the trips' kinetic energy is zero at both ends; a table of
+    :meth:`DrivingResult.summary` rows of runs entered or left at speed carries
+    ``kinetic_change_MJ``, which :func:`aalrt.tradeoff.sum_trips` sums too."""
     from .tradeoff import sum_trips
 
     return sum_trips(table.rename(columns={"strategy": "braking"}), "cbr")

@@ -117,6 +117,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from . import _dp_kernel
 from ._driving_track import (
     fine_recost,
     span_extremes,
@@ -766,6 +767,7 @@ class _Graph:
             arr = np.asarray(row, dtype=np.int64)
             K[j, :len(row)], D[j, :len(row)], valid[j, :len(row)] = arr[:, 0], arr[:, 1], True
         self.K, self.D, self.valid = K, D, valid
+        self.counts = counts.astype(np.int64)  # edges of each speed level (the first ones)
         self.widths = [int(counts[a:b].max()) for a, b in self.blocks]
         self.kmax = int(K.max())
         self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
@@ -837,6 +839,13 @@ class _Graph:
         rows = self.row_of_stage
         ok = self.node_ok
         masked = ~ok.all(axis=1)
+        if _dp_kernel.enabled():  # the same pass compiled (aalrt._dp_kernel), bit for bit
+            Wst = np.ascontiguousarray(np.stack(W))
+            if getattr(self, "offset32", None) is None:  # narrower copies: less memory
+                self.offset32, self.K32 = self.offset.astype(np.int32), self.K.astype(np.int32)
+            _dp_kernel.backward(V, Wst, self.offset32, self.counts, self.K32, rows,
+                                self.remaining, self.kmax, ok, masked, N, J, choice)
+            return self._finish(V, choice, fast, keep, lam, Wst)
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
@@ -855,6 +864,12 @@ class _Graph:
                 choice[i, a:b] = arg
             if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
                 V[base:base + J][~ok[i]] = np.inf
+        return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None)
+
+    def _finish(self, V, choice, fast, keep, lam, Wst):
+        """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``) and the
+        path from the start node."""
+        N, J, rows = self.N, self.J, self.row_of_stage
         obj = V[self.j_start]
         if not np.isfinite(obj):
             raise ValueError(
@@ -867,13 +882,17 @@ class _Graph:
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
             tpol[N * J + self.j_end] = 0.0
-            jj = np.arange(J)
-            for i in range(N - 1, -1, -1):
-                e = choice[i]
-                nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
-                tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
-            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=np.stack(W),
-                             T=np.stack(tt), tpol=tpol)
+            Tst = np.stack(tt)
+            if _dp_kernel.enabled():
+                _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J)
+            else:
+                jj = np.arange(J)
+                for i in range(N - 1, -1, -1):
+                    e = choice[i]
+                    nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
+                    tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
+            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=Wst,
+                             T=Tst, tpol=tpol)
         path, i, j = [], 0, self.j_start
         while i < N:
             e = int(choice[i, j])
@@ -884,11 +903,15 @@ class _Graph:
 
     def _edge_index(self, path):
         """Edge indices (i, j, e) of a path of (i, j, k, d, mode)."""
-        out = []
-        for i, j, k, d, _m in path:
-            e = int(np.flatnonzero(self.valid[j] & (self.K[j] == k) & (self.D[j] == d))[0])
-            out.append((i, j, e))
-        return out
+        if not path:
+            return []
+        p = np.asarray([x[:4] for x in path], dtype=np.int64)
+        jn = p[:, 1]
+        match = self.valid[jn] & (self.K[jn] == p[:, 2:3]) & (self.D[jn] == p[:, 3:4])
+        if not match.any(axis=1).all():
+            raise ValueError("a path edge is not in the graph's edge set")
+        e = np.argmax(match, axis=1)  # the first matching edge
+        return list(zip(p[:, 0].tolist(), jn.tolist(), e.tolist(), strict=True))
 
     def deviations(self, T, bases, rounds=4):
         """Paths of running time <= T near the kept pass's optimum (:meth:`solve` with
@@ -1468,6 +1491,9 @@ class _Lattice:
         """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
         lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
         energies (dict as :func:`edge_energy`) instead."""
+        if (not full and not self.approx and _dp_kernel.enabled()
+                and self.vehicle.regen_model in _dp_kernel.MODEL_CODES):
+            return self._mode0_compiled(pa, pb, L, geom)
         parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
         mi = np.minimum(idx, self.c.size - 1)
         look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
@@ -1496,6 +1522,27 @@ class _Lattice:
                                first)
         t = np.add.reduceat(e["dt"], first)
         return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    def _mode0_compiled(self, pa, pb, L, geom=None):
+        """:meth:`_mode0_fast` compiled (:func:`aalrt._dp_kernel.mode0_table`, the same
+        operations in the same order)."""
+        g = self.geometry(pa, pb) if geom is None else geom
+        veh, w = self.vehicle, self.w
+        L = np.ascontiguousarray(np.broadcast_to(np.asarray(L, dtype=float), pa.shape))
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)
+        nsub = np.diff(np.r_[g["first"], g["parent"].size]).astype(np.int64)
+        cost, t = np.empty(pa.shape), np.empty(pa.shape)
+        fric = veh.friction_force_N
+        _dp_kernel.mode0_table(
+            g["first"].astype(np.int64), nsub, g["u"], g["x"], g["frac"],
+            g["idx"].astype(np.int64), g["at_node"], g["b0"].astype(np.int64),
+            g["b1"].astype(np.int64), g["hold"], L, a_e, *self.node, *self.mid,
+            float(self.m), float(self.tf), float(self.tf_t), float(veh.accel_limit),
+            float(veh.decel_limit), fric is not None, float(fric or 0.0),
+            float(veh.transfer_efficiency), float(veh.aux_power_W), float(self.receptivity),
+            _dp_kernel.MODEL_CODES[veh.regen_model], float(veh.regen_chain_efficiency),
+            float(veh.regen_noload_loss_W), float(veh.regen_constant), False, cost, t)
+        return cost, t
 
     def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):
         """:meth:`mode0`'s tables, the physics of :func:`_uniform_step` with only the cost,

@@ -1,0 +1,205 @@
+"""Optional compiled inner loops of the optimal-driving DP (:class:`aalrt.driving._Graph`).
+
+The backward pass of :meth:`aalrt.driving._Graph.solve` (and its policy's time-to-go) visits
+every edge of every node: in numpy that is a few array operations per distance stage, whose
+per-call overhead and temporaries dominate on long runs. Where numba is installed (the
+``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here. They do the
+same arithmetic in the same order -- one addition per edge, the first minimum on ties, as
+``numpy.argmin`` -- so the compiled and the numpy pass return the same value function and
+policy bit for bit (``tests/test_dp_kernel.py`` checks it where numba is present).
+
+The compiled path is used when numba imports and the environment variable ``AALRT_NUMBA`` is
+not ``"0"`` (``AALRT_NUMBA=0`` forces the pure-numpy path, which stays the tested default
+where numba is missing). The first call compiles (a few seconds; cached on disk after).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+try:  # optional dependency (the ``fast`` extra)
+    import numba as _numba
+except ImportError:  # pragma: no cover - exercised where numba is missing
+    _numba = None
+
+AVAILABLE = _numba is not None
+"""True where numba is importable. [-]"""
+
+
+def enabled() -> bool:
+    """Whether the DP uses the compiled loops: numba importable and ``AALRT_NUMBA`` != "0"."""
+    return AVAILABLE and os.environ.get("AALRT_NUMBA", "1").strip() != "0"
+
+
+def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice):
+    """The backward pass: for i = N-1 .. 0 and every speed level j, the edge e minimising
+    W[rows[i], j, e] + V[i J + offset[j, e]] over the row's ``counts[j]`` edges (edges with
+    K[j, e] > rem[i], leaving the section, excluded); V and ``choice`` filled in place."""
+    inf = float("inf")
+    for i in range(N - 1, -1, -1):
+        base = i * J
+        r = rows[i]
+        ri = rem[i]
+        for j in range(J):
+            n = counts[j]
+            if n == 0:
+                V[base + j] = inf
+                choice[i, j] = 0
+                continue
+            best = W[r, j, 0] + V[base + offset[j, 0]]
+            if K[j, 0] > ri:
+                best = inf
+            arg = 0
+            if ri >= kmax:  # no edge leaves the section here
+                for e in range(1, n):
+                    c = W[r, j, e] + V[base + offset[j, e]]
+                    if c < best:
+                        best = c
+                        arg = e
+            else:
+                for e in range(1, n):
+                    if K[j, e] <= ri:
+                        c = W[r, j, e] + V[base + offset[j, e]]
+                        if c < best:
+                            best = c
+                            arg = e
+            V[base + j] = best
+            choice[i, j] = arg
+        if masked[i]:
+            for j in range(J):
+                if not node_ok[i, j]:
+                    V[base + j] = inf
+
+
+def _time_to_go(tpol, T, K, D, rows, choice, N, J):
+    """The policy's time-to-go: tpol[i J + j] = T[rows[i], j, e] + tpol[next node]."""
+    for i in range(N - 1, -1, -1):
+        r = rows[i]
+        for j in range(J):
+            e = choice[i, j]
+            nxt = (i + K[j, e]) * J + j + D[j, e]
+            tpol[i * J + j] = T[r, j, e] + tpol[nxt]
+
+
+if AVAILABLE:
+    backward = _numba.njit(cache=True, nogil=True)(_backward)
+    time_to_go = _numba.njit(cache=True, nogil=True)(_time_to_go)
+else:  # the plain-Python loops (slow; the numpy pass in driving.py is used instead)
+    backward, time_to_go = _backward, _time_to_go
+
+
+# ------------------------------------------------- the constant-acceleration tables
+MODEL_CODES = {"physical": 0, "constant": 1}
+"""Regeneration models whose constant-acceleration tables are compiled (the others use
+``exp``, whose last bit may differ between numpy and LLVM: they stay on the numpy path)."""
+
+
+def _pairwise(a, lo, n):
+    """numpy's pairwise summation of a[lo:lo + n] (``numpy.add.reduce`` on a contiguous
+    float64 array), operation for operation, so the sum is the same to the last bit."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        while i < n - (n % 8):
+            r0 += a[lo + i]
+            r1 += a[lo + i + 1]
+            r2 += a[lo + i + 2]
+            r3 += a[lo + i + 3]
+            r4 += a[lo + i + 4]
+            r5 += a[lo + i + 5]
+            r6 += a[lo + i + 6]
+            r7 += a[lo + i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+
+
+def _segment_sum(a, lo, n):
+    """``numpy.add.reduceat``'s sum of one segment: its first element plus the pairwise sum
+    of the rest."""
+    if n <= 1:
+        return a[lo]
+    return a[lo] + _pairwise(a, lo + 1, n - 1)
+
+
+def _mode0_table(first, nsub, u, x, frac, idx, at_node, b0, b1, hold, L, a_e,
+                 Rn, FTn, FEn, Rc, FTc, FEc, m, tf, tf_t, accel_limit, decel_limit,
+                 has_friction, friction, eta_t, aux_power, receptivity, model, eta_r, p0,
+                 c_const, wang_rakha, cost_out, t_out):
+    """Realisation 0 (constant acceleration) of every edge: :meth:`aalrt.driving._Lattice.
+    _mode0_fast` sub-step by sub-step, the same operations in the same order (the sums as
+    ``numpy.add.reduceat``). Fills ``cost_out`` and ``t_out`` (inf where infeasible)."""
+    inf = float("inf")
+    tol = 1e-9
+    up = 1.0 + tol
+    n_c = Rc.size
+    cbuf = np.empty(u.size)
+    tbuf = np.empty(u.size)
+    for e in range(first.size):
+        f0 = first[e]
+        n = nsub[e]
+        le = L[e]
+        a = a_e[e]
+        ok = True
+        for q in range(n):
+            s = f0 + q
+            dd = le if hold[s] else le * frac[s]
+            vsum = u[s] + x[s]
+            dt = 2 * dd / vsum if vsum > 0 else inf
+            if at_node[s]:
+                k = idx[s]
+                r_b, f_t, f_lim = Rn[k], FTn[k], FEn[k]
+            else:
+                k = min(idx[s], n_c - 1)
+                r_b, f_t, f_lim = Rc[k], FTc[k], FEc[k]
+            force = m * a + r_b + tf
+            trac = max(force, 0.0)
+            brake = max(-force, 0.0)
+            fin = dt < inf
+            okq = (trac <= f_t * up + tol) and fin and not (force > 0 and a > accel_limit + tol)
+            f_e = brake if wang_rakha else min(brake, f_lim)
+            if has_friction:
+                okq = okq and (brake - f_e <= friction * up)
+            f = m * a + Rn[b0[s]] + tf_t
+            okq = okq and ((f <= FTn[b0[s]] * up + tol) or (f <= 0))
+            f = m * a + Rn[b1[s]] + tf_t
+            okq = okq and ((f <= FTn[b1[s]] * up + tol) or (f <= 0))
+            vm = 0.5 * vsum
+            if model == 0:
+                p_el = max(eta_r * f_e * vm - (p0 if f_e * vm > 0 else 0.0), 0.0)
+            else:
+                p_el = c_const * f_e * vm
+            aux = min(p_el, aux_power)
+            used = aux + receptivity * (p_el - aux)
+            cbuf[s] = trac * dd / eta_t - (used * dt if fin else 0.0)
+            tbuf[s] = dt
+            ok = ok and okq
+        ok = ok and (-a <= decel_limit + tol)
+        if ok:
+            cost_out[e] = _segment_sum(cbuf, f0, n)
+            t_out[e] = _segment_sum(tbuf, f0, n)
+        else:
+            cost_out[e] = inf
+            t_out[e] = inf
+
+
+if AVAILABLE:
+    _pairwise = _numba.njit(cache=True)(_pairwise)
+    _segment_sum = _numba.njit(cache=True)(_segment_sum)
+    mode0_table = _numba.njit(cache=True, nogil=True)(_mode0_table)
+else:
+    mode0_table = _mode0_table

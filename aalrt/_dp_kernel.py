@@ -136,35 +136,55 @@ def _segment_sum(a, lo, n):
     return a[lo] + _pairwise(a, lo + 1, n - 1)
 
 
-def _mode0_table(first, nsub, u, x, frac, idx, at_node, b0, b1, hold, L, a_e,
+def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
                  Rn, FTn, FEn, Rc, FTc, FEc, m, tf, tf_t, accel_limit, decel_limit,
                  has_friction, friction, eta_t, aux_power, receptivity, model, eta_r, p0,
-                 c_const, wang_rakha, cost_out, t_out):
-    """Realisation 0 (constant acceleration) of every edge: :meth:`aalrt.driving._Lattice.
-    _mode0_fast` sub-step by sub-step, the same operations in the same order (the sums as
-    ``numpy.add.reduceat``). Fills ``cost_out`` and ``t_out`` (inf where infeasible)."""
+                 c_const, wang_rakha, approx, tf_e, cost_out, t_out):
+    """Realisation 0 (constant acceleration) of every edge pa -> pb (lattice indices) over
+    L: :meth:`aalrt.driving._Lattice.geometry` and ``_mode0_fast`` sub-step by sub-step, the
+    same operations in the same order (the sums as ``numpy.add.reduceat``). Per edge: ``lo``
+    the lower lattice index, ``i_lo`` the first bound of ``B`` strictly above it, ``n_sub``
+    its sub-steps. ``approx`` (a merged section): every sub-step also within the limits
+    under the track forces ``tf_t`` (traction) and ``tf_e`` (braking), as
+    ``_Lattice._limits_ok``. Fills ``cost_out`` and ``t_out`` (inf where infeasible)."""
     inf = float("inf")
     tol = 1e-9
     up = 1.0 + tol
     n_c = Rc.size
-    cbuf = np.empty(u.size)
-    tbuf = np.empty(u.size)
-    for e in range(first.size):
-        f0 = first[e]
-        n = nsub[e]
+    n_b = B.size
+    n_max = 1
+    for e in range(pa.size):
+        n_max = max(n_max, n_sub[e])
+    cbuf = np.empty(n_max)
+    tbuf = np.empty(n_max)
+    for e in range(pa.size):
+        n = n_sub[e]
         le = L[e]
         a = a_e[e]
+        p_a, p_b, e_lo = pa[e], pb[e], lo[e]
+        e_hi = max(p_a, p_b)
+        hold = p_a == p_b
+        down = p_b < p_a
+        va, vb = w[p_a], w[p_b]
+        den = vb * vb - va * va
         ok = True
         for q in range(n):
-            s = f0 + q
-            dd = le if hold[s] else le * frac[s]
-            vsum = u[s] + x[s]
+            b0 = e_lo if q == 0 else B[min(i_lo[e] + q - 1, n_b - 1)]
+            b1 = e_hi if q == n - 1 else B[min(i_lo[e] + q, n_b - 1)]
+            if down:
+                uq, xq = w[b1], w[b0]
+            else:
+                uq, xq = w[b0], w[b1]
+            frac = 1.0 if hold else (xq * xq - uq * uq) / den
+            at_node = hold or (b1 - b0) % 2 == 0
+            dd = le if hold else le * frac
+            vsum = uq + xq
             dt = 2 * dd / vsum if vsum > 0 else inf
-            if at_node[s]:
-                k = idx[s]
+            if at_node:
+                k = (b0 + b1) // 2
                 r_b, f_t, f_lim = Rn[k], FTn[k], FEn[k]
             else:
-                k = min(idx[s], n_c - 1)
+                k = min((b0 + b1 - 1) // 2, n_c - 1)
                 r_b, f_t, f_lim = Rc[k], FTc[k], FEc[k]
             force = m * a + r_b + tf
             trac = max(force, 0.0)
@@ -174,10 +194,19 @@ def _mode0_table(first, nsub, u, x, frac, idx, at_node, b0, b1, hold, L, a_e,
             f_e = brake if wang_rakha else min(brake, f_lim)
             if has_friction:
                 okq = okq and (brake - f_e <= friction * up)
-            f = m * a + Rn[b0[s]] + tf_t
-            okq = okq and ((f <= FTn[b0[s]] * up + tol) or (f <= 0))
-            f = m * a + Rn[b1[s]] + tf_t
-            okq = okq and ((f <= FTn[b1[s]] * up + tol) or (f <= 0))
+            f = m * a + Rn[b0] + tf_t
+            okq = okq and ((f <= FTn[b0] * up + tol) or (f <= 0))
+            f = m * a + Rn[b1] + tf_t
+            okq = okq and ((f <= FTn[b1] * up + tol) or (f <= 0))
+            if approx and dd > 0:
+                a_s = (xq * xq - uq * uq) / (2 * dd)
+                f = m * a_s + r_b + tf_t
+                okq = okq and (max(f, 0.0) <= f_t * up + tol) and not (
+                    f > 0 and a_s > accel_limit + tol)
+                if has_friction:
+                    b_s = max(-(m * a_s + r_b + tf_e), 0.0)
+                    fe_s = b_s if wang_rakha else min(b_s, f_lim)
+                    okq = okq and (b_s - fe_s <= friction * up)
             vm = 0.5 * vsum
             if model == 0:
                 p_el = max(eta_r * f_e * vm - (p0 if f_e * vm > 0 else 0.0), 0.0)
@@ -185,13 +214,13 @@ def _mode0_table(first, nsub, u, x, frac, idx, at_node, b0, b1, hold, L, a_e,
                 p_el = c_const * f_e * vm
             aux = min(p_el, aux_power)
             used = aux + receptivity * (p_el - aux)
-            cbuf[s] = trac * dd / eta_t - (used * dt if fin else 0.0)
-            tbuf[s] = dt
+            cbuf[q] = trac * dd / eta_t - (used * dt if fin else 0.0)
+            tbuf[q] = dt
             ok = ok and okq
         ok = ok and (-a <= decel_limit + tol)
         if ok:
-            cost_out[e] = _segment_sum(cbuf, f0, n)
-            t_out[e] = _segment_sum(tbuf, f0, n)
+            cost_out[e] = _segment_sum(cbuf, 0, n)
+            t_out[e] = _segment_sum(tbuf, 0, n)
         else:
             cost_out[e] = inf
             t_out[e] = inf

@@ -803,8 +803,8 @@ class _Graph:
                 lat = lattices[tkey]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
-                if geom is None:
-                    geom = lat.geometry(ja * lat.mv, jb * lat.mv)
+                if geom is None:  # (the compiled tables make their sub-steps themselves)
+                    geom = {} if lat.compiled else lat.geometry(ja * lat.mv, jb * lat.mv)
                 parts = lat.tables(ja, jb, d, geom=geom)
                 table = []
                 for c_, t_ in parts:
@@ -1452,7 +1452,7 @@ class _Lattice:
         """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
         (edge index, first sub-step of each edge, u, w, length, lookups index, at-node flag,
         lower and upper lattice bound); ``geom``: :meth:`geometry` of (pa, pb), reused."""
-        g = self.geometry(pa, pb) if geom is None else geom
+        g = self.geometry(pa, pb) if geom is None or "parent" not in geom else geom
         dd = np.where(g["hold"], L[g["parent"]], L[g["parent"]] * g["frac"])
         return (g["parent"], g["first"], g["u"], g["x"], dd, g["idx"], g["at_node"], g["b0"],
                 g["b1"])
@@ -1491,8 +1491,7 @@ class _Lattice:
         """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
         lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
         energies (dict as :func:`edge_energy`) instead."""
-        if (not full and not self.approx and _dp_kernel.enabled()
-                and self.vehicle.regen_model in _dp_kernel.MODEL_CODES):
+        if not full and self.compiled:
             return self._mode0_compiled(pa, pb, L, geom)
         parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
         mi = np.minimum(idx, self.c.size - 1)
@@ -1523,25 +1522,39 @@ class _Lattice:
         t = np.add.reduceat(e["dt"], first)
         return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
 
+    @property
+    def compiled(self):
+        """Whether :meth:`mode0`'s tables are compiled (:mod:`aalrt._dp_kernel`: numba
+        present, and a regeneration model without ``exp``)."""
+        return _dp_kernel.enabled() and self.vehicle.regen_model in _dp_kernel.MODEL_CODES
+
     def _mode0_compiled(self, pa, pb, L, geom=None):
         """:meth:`_mode0_fast` compiled (:func:`aalrt._dp_kernel.mode0_table`, the same
-        operations in the same order)."""
-        g = self.geometry(pa, pb) if geom is None else geom
-        veh, w = self.vehicle, self.w
+        operations in the same order; the sub-steps of :meth:`geometry` made in the loop)."""
+        veh, w, B = self.vehicle, self.w, self.bounds
+        key = ("kernel", pa.size)
+        if geom is not None and geom.get(key) is not None:
+            e_lo, i_lo, n = geom[key]
+        else:
+            e_lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+            i_lo = np.searchsorted(B, e_lo, side="right")
+            n = np.maximum(np.searchsorted(B, hi, side="left") - i_lo + 1, 1)
+            e_lo, i_lo, n = (np.ascontiguousarray(x, dtype=np.int64) for x in (e_lo, i_lo, n))
+            if geom is not None:  # shared by every table of the grid
+                geom[key] = (e_lo, i_lo, n)
         L = np.ascontiguousarray(np.broadcast_to(np.asarray(L, dtype=float), pa.shape))
         a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)
-        nsub = np.diff(np.r_[g["first"], g["parent"].size]).astype(np.int64)
         cost, t = np.empty(pa.shape), np.empty(pa.shape)
         fric = veh.friction_force_N
         _dp_kernel.mode0_table(
-            g["first"].astype(np.int64), nsub, g["u"], g["x"], g["frac"],
-            g["idx"].astype(np.int64), g["at_node"], g["b0"].astype(np.int64),
-            g["b1"].astype(np.int64), g["hold"], L, a_e, *self.node, *self.mid,
+            np.ascontiguousarray(pa, dtype=np.int64), np.ascontiguousarray(pb, dtype=np.int64),
+            e_lo, i_lo, n, B.astype(np.int64), w, L, a_e, *self.node, *self.mid,
             float(self.m), float(self.tf), float(self.tf_t), float(veh.accel_limit),
             float(veh.decel_limit), fric is not None, float(fric or 0.0),
             float(veh.transfer_efficiency), float(veh.aux_power_W), float(self.receptivity),
             _dp_kernel.MODEL_CODES[veh.regen_model], float(veh.regen_chain_efficiency),
-            float(veh.regen_noload_loss_W), float(veh.regen_constant), False, cost, t)
+            float(veh.regen_noload_loss_W), float(veh.regen_constant), False, self.approx,
+            float(self.tf_e), cost, t)
         return cost, t
 
     def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):

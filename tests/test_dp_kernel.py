@@ -34,6 +34,40 @@ def _market_ridge():
     return line.segment("Market", "Ridge")
 
 
+def _hill():
+    """800 m, 15 m/s: a raised-cosine hill 6 m high over 500 m from 150 m, sampled in 1 m
+    sections (every section of the DP's grid over it a merged one: ``_Lattice.approx``)."""
+    from aalrt.line import Profile, Segment
+
+    L, H, s0, W = 800.0, 6.0, 150.0, 500.0
+    s = np.arange(0.0, L, 1.0) + 0.5
+    inside = (s > s0) & (s < s0 + W)
+    slope = np.where(inside, 0.5 * H * 2 * np.pi / W * np.sin(2 * np.pi * (s - s0) / W), 0.0)
+    grad = np.c_[s - 0.5, np.degrees(np.arctan(slope))]
+    prof = Profile(L, grad, np.array([[0.0, 15.0]]), np.array([[0.0, 0.0, 0.0]]),
+                   np.zeros((0, 3)))  # 15 m/s: a small lattice, for the plain-Python kernels
+    return Segment("hill", "end", L, prof.mean_gradient_deg(), 0, "forward", 15.0, prof)
+
+
+def _tto_train():
+    """tests/data/tto_train.json: constant regeneration, a friction-brake force limit."""
+    from pathlib import Path
+
+    return aalrt.Vehicle.from_file(Path(__file__).resolve().parent / "data" / "tto_train.json")
+
+
+GRID = {"level": (2.0, 0.1), "market_ridge": (2.0, 0.1), "hill": (5.0, 0.25)}
+"""Grids [m, m/s] of the comparisons (coarse: they compare two paths, not accuracy)."""
+
+
+def _case(case):
+    if case == "level":
+        return aalrt.Vehicle.aalrt(), _level()
+    if case == "market_ridge":
+        return aalrt.Vehicle.aalrt(), _market_ridge()
+    return _tto_train(), _hill()
+
+
 def test_segment_sum_is_numpy_reduceat():
     """The kernels' per-edge sum is numpy.add.reduceat's, to the last bit (lengths 1 .. 600:
     every branch of the pairwise summation)."""
@@ -61,20 +95,25 @@ def _same_tables(g0, g1):
                for a, b in zip(ta, tb, strict=True))
 
 
-@pytest.mark.parametrize("model", ["physical", "constant"])
+@pytest.mark.parametrize("model", ["physical", "constant", "hill"])
 def test_kernels_as_python_match_numpy(monkeypatch, model):
     """The kernels' logic, run as plain Python (no numba needed) on a coarse grid of the
-    level run: the same tables, value function, policy and time-to-go as the numpy path."""
+    level run (physical and constant regeneration) and of a sampled hill (merged sections,
+    a friction-brake limit): the same tables, value function, policy and time-to-go as the
+    numpy path."""
     monkeypatch.setattr(_dp_kernel, "AVAILABLE", True)
     monkeypatch.setattr(_dp_kernel, "backward", _dp_kernel._backward)
     monkeypatch.setattr(_dp_kernel, "time_to_go", _dp_kernel._time_to_go)
     monkeypatch.setattr(_dp_kernel, "mode0_table", _dp_kernel._mode0_table)
-    veh = aalrt.Vehicle.aalrt(regen_model=model)
-    seg = _level()
+    if model == "hill":
+        veh, seg, grid = _tto_train(), _hill(), (20.0, 1.0)
+    else:
+        veh, seg, grid = aalrt.Vehicle.aalrt(regen_model=model), _level(), (40.0, 1.0)
     monkeypatch.setenv("AALRT_NUMBA", "0")
-    g0 = _graph(veh, seg, 1.0, 40.0, 1.0, 12, None)
+    g0 = _graph(veh, seg, 1.0, *grid, 12, None)
     monkeypatch.setenv("AALRT_NUMBA", "1")
-    g1 = _graph(veh, seg, 1.0, 40.0, 1.0, 12, None)
+    g1 = _graph(veh, seg, 1.0, *grid, 12, None)
+    assert g1.merged.any() == (model == "hill")
     assert _same_tables(g0, g1)
     (p0, o0, k0), (p1, o1, k1) = _solve_both(g0, g1, monkeypatch, 3e5)
     assert p0 == p1 and o0 == o1
@@ -83,18 +122,19 @@ def test_kernels_as_python_match_numpy(monkeypatch, model):
 
 
 @needs_numba
-@pytest.mark.parametrize("case", ["level", "market_ridge"])
+@pytest.mark.parametrize("case", ["level", "market_ridge", "hill"])
 def test_compiled_tables_and_passes_equal_numpy(monkeypatch, case):
-    """Compiled and numpy graphs of a run at 2 m / 0.1 m/s (the level run; Market -> Ridge,
-    profiled: curve, tunnel, limit): equal cost tables, and passes at three multipliers
-    (energy only, a middle one, near flat-out) with the same path, objective, value function
-    and time-to-go."""
-    veh = aalrt.Vehicle.aalrt()
-    seg = _level() if case == "level" else _market_ridge()
+    """Compiled and numpy graphs of a run (``GRID``; the level run; Market -> Ridge,
+    profiled: curve, tunnel, limit; the sampled hill with the TTOBench-like train): equal
+    cost tables, and passes at three multipliers (energy only, a middle one, near flat-out)
+    with the same path, objective, value function and time-to-go."""
+    veh, seg = _case(case)
     monkeypatch.setenv("AALRT_NUMBA", "0")
-    g0 = _graph(veh, seg, 1.0, 2.0, 0.1, 48, None)
+    g0 = _graph(veh, seg, 1.0, *GRID[case], 48, None)
     monkeypatch.setenv("AALRT_NUMBA", "1")
-    g1 = _graph(veh, seg, 1.0, 2.0, 0.1, 48, None)
+    g1 = _graph(veh, seg, 1.0, *GRID[case], 48, None)
+    if case == "hill":  # the merged sections' costing (``_Lattice.approx``) is covered
+        assert g1.merged.any()
     assert _same_tables(g0, g1)
     for lam in (0.0, 3e5, 1e7):
         (p0, o0, k0), (p1, o1, k1) = _solve_both(g0, g1, monkeypatch, lam)
@@ -108,17 +148,20 @@ def test_compiled_tables_and_passes_equal_numpy(monkeypatch, case):
     ("level", "constant", 0.0, 85.0),
     ("level", "thesis", 1.0, 90.0),  # exp in its regeneration: its tables stay numpy
     ("market_ridge", "physical", 1.0, 80.0),
+    ("hill", None, 1.0, 73.0),
 ])
 def test_compiled_run_equals_numpy(monkeypatch, case, model, receptivity, T):
-    """optimal_run with and without the compiled loops (2 m / 0.1 m/s): net energy to 1e-9
+    """optimal_run with and without the compiled loops (``GRID``): net energy to 1e-9
     relative, the same running time and passes, and the path re-costs as before."""
-    veh = dataclasses.replace(aalrt.Vehicle.aalrt(), regen_model=model)
-    seg = _level() if case == "level" else _market_ridge()
+    veh, seg = _case(case)
+    if model is not None:
+        veh = dataclasses.replace(veh, regen_model=model)
     out = []
     for flag in ("0", "1"):
         monkeypatch.setenv("AALRT_NUMBA", flag)
-        out.append(optimal_run(veh, seg, running_time_s=T, receptivity=receptivity, ds=2.0,
-                               dv=0.1))
+        ds, dv = GRID[case]
+        out.append(optimal_run(veh, seg, running_time_s=T, receptivity=receptivity, ds=ds,
+                               dv=dv))
     a, b = out
     assert b.net_energy_J == pytest.approx(a.net_energy_J, rel=1e-9, abs=1e-6)
     assert b.time_s == pytest.approx(a.time_s, rel=1e-12)

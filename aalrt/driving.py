@@ -965,9 +965,22 @@ class _Graph:
         """Energies and regimes of a path, piece by piece along the track (the same costing
         as the tables: :func:`_edge_tables_on_track`)."""
         sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
-        for i, j, k, d, mode in path:
+        # the constant-acceleration edges costed in one batch per lattice (numpy's per-call
+        # overhead; each edge's numbers are the same as costed alone)
+        batch = {}
+        for n, (i, j, k, d, mode) in enumerate(path):
             lat, ds_sec = self.table_track[self.row_of_stage[i]]
-            rows = lat.rows(j, j + d, k * ds_sec, mode)
+            if mode == 0 or d == 0:
+                batch.setdefault(id(lat), (lat, []))[1].append((n, j, j + d, k * ds_sec))
+        pre = {}
+        for lat, items in batch.values():
+            idx, ja, jb, L = (np.array(x) for x in zip(*items, strict=True))
+            e = lat.mode0(ja * lat.mv, jb * lat.mv, L.astype(float), full=True)
+            for q, n in enumerate(idx.tolist()):
+                pre[n] = {key: float(v[q]) for key, v in e.items() if key != "ok"}
+        for n, (i, j, k, d, mode) in enumerate(path):
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            rows = lat.rows(j, j + d, k * ds_sec, mode, pre=pre.get(n))
             s0 = float(self.s[i])
             elen += [k * ds_sec] * len(rows)
             for n, (a, b, u, x, e) in enumerate(rows):
@@ -1653,9 +1666,10 @@ class _Lattice:
         return [self.mode0(pa, pb, L, geom=geom)] + self.limit_modes(pa, pb, L)
 
     # ---------------------------------------------------------- a path's rows
-    def rows(self, ja, jb, L, mode):
+    def rows(self, ja, jb, L, mode, pre=None):
         """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
-        v_end, energies dict), each with v^2 linear in s, in order along the edge."""
+        v_end, energies dict), each with v^2 linear in s, in order along the edge; ``pre``:
+        the energies of a constant-acceleration edge, costed already (:meth:`mode0`)."""
         pa, pb = int(ja) * self.mv, int(jb) * self.mv
         L = float(L)
         w = self.w
@@ -1682,9 +1696,10 @@ class _Lattice:
             return pos
 
         if mode == 0 or pa == pb:
-            e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
-            rows.append((0.0, L, w[pa], w[pb], {k: float(v[0]) for k, v in e.items()
-                                                if k != "ok"}))
+            if pre is None:
+                e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
+                pre = {k: float(v[0]) for k, v in e.items() if k != "ok"}
+            rows.append((0.0, L, w[pa], w[pb], pre))
         elif mode == 1 and pb > pa:
             end = curve(self.trac, range(pa, pb), 0.0)
             hold(pb, end, L)

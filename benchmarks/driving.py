@@ -23,15 +23,25 @@ The TTOBench cases are skipped, with a note in the row, when ``../shared/ttobenc
 missing. Every case runs in its own process (``peak_rss_MB``: that process's peak resident
 memory, the interpreter and libraries included); a case that exceeds ``--limit`` seconds is
 stopped and recorded as such. Times are wall-clock on a shared machine; ``load`` is the
-1-minute load average when the case started.
+1-minute load average when the case started; ``--repeat N`` runs every case N times (each
+in a fresh process) and keeps the fastest, ``runs`` says how many.
+
+``kernel``: ``numpy`` (the pure-numpy DP, ``AALRT_NUMBA=0``) or ``numba`` (the compiled
+inner loops of :mod:`aalrt._dp_kernel`, where numba is installed); ``--kernel both`` (the
+default where numba is installed) measures every case under each. Each process first runs a
+small untimed solve (a 4 m / 0.2 m/s grid of the level run), so that the times exclude
+numba's loading of its compiled kernels (about 1-1.5 s once per process: ``warm_s``, the
+untimed solve's own time, shows it).
 
 Usage: ``.venv/bin/python benchmarks/driving.py [--quick] [--nlp] [--limit S]
-[--intercity-grid DS,DV]`` (``--quick``: no 0.5 m solve, no whole-line case).
+[--intercity-grid DS,DV] [--kernel numpy|numba|both] [--repeat N]`` (``--quick``: no 0.5 m
+solve, no whole-line case).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import multiprocessing as mp
 import os
 import resource
@@ -173,19 +183,43 @@ def _nlp():
                 note="constant regeneration model, 400 intervals, 2 starts")
 
 
-def _child(fn, args, q):
+def _warm():
+    """An untimed small solve: imports, and numba's compiled kernels loaded. [s]"""
+    import aalrt
+    from aalrt.driving import optimal_run
+
+    t0 = time.perf_counter()
+    veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    optimal_run(veh, seg, running_time_s=85.0, ds=4.0, dv=0.2)
+    return time.perf_counter() - t0
+
+
+def _child(fn, args, q, kernel):
+    os.environ["AALRT_NUMBA"] = "1" if kernel == "numba" else "0"
     try:
+        warm = _warm()
         out = fn(*args)
+        out["warm_s"] = warm
     except Exception as exc:  # recorded, not raised: the other cases still run
         out = dict(note=f"failed: {type(exc).__name__}: {exc}")
     out["peak_rss_MB"] = _rss_mb()
     q.put(out)
 
 
-def _run(fn, args, limit):
+def _run(fn, args, limit, kernel, repeat=1):
+    best = None
+    for _ in range(repeat):
+        out = _run_once(fn, args, limit, kernel)
+        if best is None or ("seconds" in out and out["seconds"] < best.get("seconds", math.inf)):
+            best = out
+    best["runs"] = repeat
+    return best
+
+
+def _run_once(fn, args, limit, kernel):
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(fn, args, q))
+    p = ctx.Process(target=_child, args=(fn, args, q, kernel))
     load = os.getloadavg()[0]
     p.start()
     try:
@@ -200,27 +234,38 @@ def _run(fn, args, limit):
     return out
 
 
-def main(quick=False, nlp=False, limit=600.0, grid=(20.0, 0.25)):
+def main(quick=False, nlp=False, limit=600.0, grid=(20.0, 0.25), kernel=None, repeat=1):
+    from aalrt import _dp_kernel
+
     RESULTS.mkdir(exist_ok=True)
     rows = []
+    if kernel is None:
+        kernel = "both" if _dp_kernel.AVAILABLE else "numpy"
+    if kernel != "numpy" and not _dp_kernel.AVAILABLE:
+        raise SystemExit(f"--kernel {kernel}: numba is not installed (pip install "
+                         f"aalrt[fast]); allowed without it: numpy")
+    kernels = ["numpy", "numba"] if kernel == "both" else [kernel]
 
     def add(case, run, grid_name, fn, args, target_s=None, target_gb=None):
-        out = _run(fn, args, limit)
-        row = dict(case=case, run=run, grid=grid_name, target_s=target_s, target_GB=target_gb)
-        row.update(out)
-        if "seconds" in out and target_s is not None:
-            row["met"] = bool(out["seconds"] <= target_s and (
-                target_gb is None or out["peak_rss_MB"] / 1024 <= target_gb))
-        rows.append(row)
-        print({k: v for k, v in row.items() if v is not None}, flush=True)
+        for kern in kernels:
+            out = _run(fn, args, limit, kern, repeat)
+            row = dict(case=case, run=run, grid=grid_name, kernel=kern, target_s=target_s,
+                       target_GB=target_gb)
+            row.update(out)
+            if "seconds" in out and target_s is not None:
+                row["met"] = bool(out["seconds"] <= target_s and (
+                    target_gb is None or out["peak_rss_MB"] / 1024 <= target_gb))
+            rows.append(row)
+            print({k: v for k, v in row.items() if v is not None}, flush=True)
 
     add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "1 m / 0.05 m/s", _aalrt_run, (1.0, 0.05), 0.1)
     if not quick:
         add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "0.5 m / 0.025 m/s", _aalrt_run,
             (0.5, 0.025))
-        a, b = rows[-2], rows[-1]
-        if "net_MJ" in a and "net_MJ" in b:
-            a["conv_pct"] = 100 * (b["net_MJ"] - a["net_MJ"]) / a["net_MJ"]
+        n = len(kernels)
+        for a, b in zip(rows[-2 * n:-n], rows[-n:], strict=True):
+            if "net_MJ" in a and "net_MJ" in b:
+                a["conv_pct"] = 100 * (b["net_MJ"] - a["net_MJ"]) / a["net_MJ"]
     add("one_pass", "Ayat-2 -> Ayat-1", "1 m / 0.05 m/s", _one_pass, ())
     add("market_ridge", "Market -> Ridge, 80 s", "1 m / 0.05 m/s", _market_ridge, (), 1.0)
     gname = f"{grid[0]:g} m / {grid[1]:g} m/s"
@@ -248,5 +293,8 @@ if __name__ == "__main__":
     ap.add_argument("--nlp", action="store_true")
     ap.add_argument("--limit", type=float, default=600.0)
     ap.add_argument("--intercity-grid", default="20,0.25")
+    ap.add_argument("--kernel", choices=("numpy", "numba", "both"), default=None)
+    ap.add_argument("--repeat", type=int, default=1)
     a = ap.parse_args()
-    main(a.quick, a.nlp, a.limit, tuple(float(x) for x in a.intercity_grid.split(",")))
+    main(a.quick, a.nlp, a.limit, tuple(float(x) for x in a.intercity_grid.split(",")),
+         a.kernel, max(a.repeat, 1))

@@ -15,22 +15,56 @@ where numba is missing). The first call compiles (a few seconds; cached on disk 
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
 
-try:  # optional dependency (the ``fast`` extra)
-    import numba as _numba
-except ImportError:  # pragma: no cover - exercised where numba is missing
-    _numba = None
+AVAILABLE = importlib.util.find_spec("numba") is not None
+"""True where numba is installed (imported only when the compiled path is first used, so
+that ``import aalrt`` does not pay for it). [-]"""
 
-AVAILABLE = _numba is not None
-"""True where numba is importable. [-]"""
+_JIT = {}  # the compiled kernels, made on first use; {"failed": exc} where numba is broken
+
+
+def _load():
+    """The compiled kernels (numba imported and the functions wrapped on first use), or
+    None where numba cannot be imported."""
+    if not _JIT:
+        try:
+            import numba
+        except Exception as exc:  # installed but broken: the numpy path
+            _JIT["failed"] = exc
+            return None
+        g = globals()
+        # the helpers the kernels call must be numba functions when the kernels compile
+        g["_pairwise"] = numba.njit(cache=True)(_pairwise_py)
+        g["_segment_sum"] = numba.njit(cache=True)(_segment_sum_py)
+        _JIT.update(backward=numba.njit(cache=True, nogil=True)(_backward),
+                    time_to_go=numba.njit(cache=True, nogil=True)(_time_to_go),
+                    mode0_table=numba.njit(cache=True, nogil=True)(_mode0_table))
+    return None if "failed" in _JIT else _JIT
 
 
 def enabled() -> bool:
     """Whether the DP uses the compiled loops: numba importable and ``AALRT_NUMBA`` != "0"."""
-    return AVAILABLE and os.environ.get("AALRT_NUMBA", "1").strip() != "0"
+    return (AVAILABLE and os.environ.get("AALRT_NUMBA", "1").strip() != "0"
+            and _load() is not None)
+
+
+def backward(*args):
+    """:func:`_backward`, compiled."""
+    return _load()["backward"](*args)
+
+
+def time_to_go(*args):
+    """:func:`_time_to_go`, compiled."""
+    return _load()["time_to_go"](*args)
+
+
+def mode0_table(*args):
+    """:func:`_mode0_table`, compiled."""
+    return _load()["mode0_table"](*args)
 
 
 def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice):
@@ -81,13 +115,6 @@ def _time_to_go(tpol, T, K, D, rows, choice, N, J):
             e = choice[i, j]
             nxt = (i + K[j, e]) * J + j + D[j, e]
             tpol[i * J + j] = T[r, j, e] + tpol[nxt]
-
-
-if AVAILABLE:
-    backward = _numba.njit(cache=True, nogil=True)(_backward)
-    time_to_go = _numba.njit(cache=True, nogil=True)(_time_to_go)
-else:  # the plain-Python loops (slow; the numpy pass in driving.py is used instead)
-    backward, time_to_go = _backward, _time_to_go
 
 
 # ------------------------------------------------- the constant-acceleration tables
@@ -226,9 +253,4 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
             t_out[e] = inf
 
 
-if AVAILABLE:
-    _pairwise = _numba.njit(cache=True)(_pairwise)
-    _segment_sum = _numba.njit(cache=True)(_segment_sum)
-    mode0_table = _numba.njit(cache=True, nogil=True)(_mode0_table)
-else:
-    mode0_table = _mode0_table
+_pairwise_py, _segment_sum_py = _pairwise, _segment_sum  # the plain-Python versions

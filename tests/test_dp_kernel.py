@@ -13,6 +13,7 @@ that their logic is tested in CI too; the comparisons on full-size runs are skip
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -102,6 +103,8 @@ def test_kernels_as_python_match_numpy(monkeypatch, model):
     a friction-brake limit): the same tables, value function, policy and time-to-go as the
     numpy path."""
     monkeypatch.setattr(_dp_kernel, "AVAILABLE", True)
+    monkeypatch.setattr(_dp_kernel, "enabled",
+                        lambda: os.environ.get("AALRT_NUMBA", "1") != "0")
     monkeypatch.setattr(_dp_kernel, "backward", _dp_kernel._backward)
     monkeypatch.setattr(_dp_kernel, "time_to_go", _dp_kernel._time_to_go)
     monkeypatch.setattr(_dp_kernel, "mode0_table", _dp_kernel._mode0_table)

@@ -117,6 +117,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from . import _dp_kernel
 from ._driving_track import (
     fine_recost,
     split_on_track,
@@ -789,6 +790,7 @@ class _Graph:
             arr = np.asarray(row, dtype=np.int64)
             K[j, :len(row)], D[j, :len(row)], valid[j, :len(row)] = arr[:, 0], arr[:, 1], True
         self.K, self.D, self.valid = K, D, valid
+        self.counts = counts.astype(np.int64)  # edges of each speed level (the first ones)
         self.widths = [int(counts[a:b].max()) for a, b in self.blocks]
         self.kmax = int(K.max())
         self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
@@ -824,8 +826,8 @@ class _Graph:
                 lat = lattices[tkey]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
-                if geom is None:
-                    geom = lat.geometry(ja * lat.mv, jb * lat.mv)
+                if geom is None:  # (the compiled tables make their sub-steps themselves)
+                    geom = {} if lat.compiled else lat.geometry(ja * lat.mv, jb * lat.mv)
                 parts = lat.tables(ja, jb, d, geom=geom)
                 table = []
                 for c_, t_ in parts:
@@ -860,6 +862,13 @@ class _Graph:
         rows = self.row_of_stage
         ok = self.node_ok
         masked = ~ok.all(axis=1)
+        if _dp_kernel.enabled():  # the same pass compiled (aalrt._dp_kernel), bit for bit
+            Wst = np.ascontiguousarray(np.stack(W))
+            if getattr(self, "offset32", None) is None:  # narrower copies: less memory
+                self.offset32, self.K32 = self.offset.astype(np.int32), self.K.astype(np.int32)
+            _dp_kernel.backward(V, Wst, self.offset32, self.counts, self.K32, rows,
+                                self.remaining, self.kmax, ok, masked, N, J, choice)
+            return self._finish(V, choice, fast, keep, lam, Wst)
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
@@ -878,6 +887,12 @@ class _Graph:
                 choice[i, a:b] = arg
             if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
                 V[base:base + J][~ok[i]] = np.inf
+        return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None)
+
+    def _finish(self, V, choice, fast, keep, lam, Wst):
+        """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``) and the
+        path from the start node."""
+        N, J, rows = self.N, self.J, self.row_of_stage
         obj = V[self.j_start]
         if not np.isfinite(obj):
             raise ValueError(
@@ -890,13 +905,17 @@ class _Graph:
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
             tpol[N * J + self.j_end] = 0.0
-            jj = np.arange(J)
-            for i in range(N - 1, -1, -1):
-                e = choice[i]
-                nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
-                tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
-            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=np.stack(W),
-                             T=np.stack(tt), tpol=tpol)
+            Tst = np.stack(tt)
+            if _dp_kernel.enabled():
+                _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J)
+            else:
+                jj = np.arange(J)
+                for i in range(N - 1, -1, -1):
+                    e = choice[i]
+                    nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
+                    tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
+            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=Wst,
+                             T=Tst, tpol=tpol)
         path, i, j = [], 0, self.j_start
         while i < N:
             e = int(choice[i, j])
@@ -907,11 +926,15 @@ class _Graph:
 
     def _edge_index(self, path):
         """Edge indices (i, j, e) of a path of (i, j, k, d, mode)."""
-        out = []
-        for i, j, k, d, _m in path:
-            e = int(np.flatnonzero(self.valid[j] & (self.K[j] == k) & (self.D[j] == d))[0])
-            out.append((i, j, e))
-        return out
+        if not path:
+            return []
+        p = np.asarray([x[:4] for x in path], dtype=np.int64)
+        jn = p[:, 1]
+        match = self.valid[jn] & (self.K[jn] == p[:, 2:3]) & (self.D[jn] == p[:, 3:4])
+        if not match.any(axis=1).all():
+            raise ValueError("a path edge is not in the graph's edge set")
+        e = np.argmax(match, axis=1)  # the first matching edge
+        return list(zip(p[:, 0].tolist(), jn.tolist(), e.tolist(), strict=True))
 
     def deviations(self, T, bases, rounds=4):
         """Paths of running time <= T near the kept pass's optimum (:meth:`solve` with
@@ -966,9 +989,22 @@ class _Graph:
         as the tables: :meth:`_Lattice.rows`; rows in merged sections re-costed on the
         pieces as they are, :func:`_exact_rows`)."""
         sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
-        for i, j, k, d, mode in path:
+        # the constant-acceleration edges costed in one batch per lattice (numpy's per-call
+        # overhead; each edge's numbers are the same as costed alone)
+        batch = {}
+        for n, (i, j, k, d, mode) in enumerate(path):
             lat, ds_sec = self.table_track[self.row_of_stage[i]]
-            rows = lat.rows(j, j + d, k * ds_sec, mode)
+            if mode == 0 or d == 0:
+                batch.setdefault(id(lat), (lat, []))[1].append((n, j, j + d, k * ds_sec))
+        pre = {}
+        for lat, items in batch.values():
+            idx, ja, jb, L = (np.array(x) for x in zip(*items, strict=True))
+            e = lat.mode0(ja * lat.mv, jb * lat.mv, L.astype(float), full=True)
+            for q, n in enumerate(idx.tolist()):
+                pre[n] = {key: float(v[q]) for key, v in e.items() if key != "ok"}
+        for n, (i, j, k, d, mode) in enumerate(path):
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            rows = lat.rows(j, j + d, k * ds_sec, mode, pre=pre.get(n))
             s0 = float(self.s[i])
             elen += [k * ds_sec] * len(rows)
             for n, (a, b, u, x, e) in enumerate(rows):
@@ -1211,7 +1247,7 @@ class _Lattice:
         """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
         (edge index, first sub-step of each edge, u, w, length, lookups index, at-node flag,
         lower and upper lattice bound); ``geom``: :meth:`geometry` of (pa, pb), reused."""
-        g = self.geometry(pa, pb) if geom is None else geom
+        g = self.geometry(pa, pb) if geom is None or "parent" not in geom else geom
         dd = np.where(g["hold"], L[g["parent"]], L[g["parent"]] * g["frac"])
         return (g["parent"], g["first"], g["u"], g["x"], dd, g["idx"], g["at_node"], g["b0"],
                 g["b1"])
@@ -1250,6 +1286,8 @@ class _Lattice:
         """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
         lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
         energies (dict as :func:`edge_energy`) instead."""
+        if not full and self.compiled:
+            return self._mode0_compiled(pa, pb, L, geom)
         parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
         mi = np.minimum(idx, self.c.size - 1)
         look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
@@ -1278,6 +1316,41 @@ class _Lattice:
                                first)
         t = np.add.reduceat(e["dt"], first)
         return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    @property
+    def compiled(self):
+        """Whether :meth:`mode0`'s tables are compiled (:mod:`aalrt._dp_kernel`: numba
+        present, and a regeneration model without ``exp``)."""
+        return _dp_kernel.enabled() and self.vehicle.regen_model in _dp_kernel.MODEL_CODES
+
+    def _mode0_compiled(self, pa, pb, L, geom=None):
+        """:meth:`_mode0_fast` compiled (:func:`aalrt._dp_kernel.mode0_table`, the same
+        operations in the same order; the sub-steps of :meth:`geometry` made in the loop)."""
+        veh, w, B = self.vehicle, self.w, self.bounds
+        key = ("kernel", pa.size)
+        if geom is not None and geom.get(key) is not None:
+            e_lo, i_lo, n = geom[key]
+        else:
+            e_lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+            i_lo = np.searchsorted(B, e_lo, side="right")
+            n = np.maximum(np.searchsorted(B, hi, side="left") - i_lo + 1, 1)
+            e_lo, i_lo, n = (np.ascontiguousarray(x, dtype=np.int64) for x in (e_lo, i_lo, n))
+            if geom is not None:  # shared by every table of the grid
+                geom[key] = (e_lo, i_lo, n)
+        L = np.ascontiguousarray(np.broadcast_to(np.asarray(L, dtype=float), pa.shape))
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)
+        cost, t = np.empty(pa.shape), np.empty(pa.shape)
+        fric = veh.friction_force_N
+        _dp_kernel.mode0_table(
+            np.ascontiguousarray(pa, dtype=np.int64), np.ascontiguousarray(pb, dtype=np.int64),
+            e_lo, i_lo, n, B.astype(np.int64), w, L, a_e, *self.node, *self.mid,
+            float(self.m), float(self.tf), float(self.tf_t), float(veh.accel_limit),
+            float(veh.decel_limit), fric is not None, float(fric or 0.0),
+            float(veh.transfer_efficiency), float(veh.aux_power_W), float(self.receptivity),
+            _dp_kernel.MODEL_CODES[veh.regen_model], float(veh.regen_chain_efficiency),
+            float(veh.regen_noload_loss_W), float(veh.regen_constant), False, self.approx,
+            float(self.tf_e), cost, t)
+        return cost, t
 
     def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):
         """:meth:`mode0`'s tables, the physics of :func:`_uniform_step` with only the cost,
@@ -1375,9 +1448,10 @@ class _Lattice:
         return [self.mode0(pa, pb, L, geom=geom)] + self.limit_modes(pa, pb, L)
 
     # ---------------------------------------------------------- a path's rows
-    def rows(self, ja, jb, L, mode):
+    def rows(self, ja, jb, L, mode, pre=None):
         """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
-        v_end, energies dict), each with v^2 linear in s, in order along the edge."""
+        v_end, energies dict), each with v^2 linear in s, in order along the edge; ``pre``:
+        the energies of a constant-acceleration edge, costed already (:meth:`mode0`)."""
         pa, pb = int(ja) * self.mv, int(jb) * self.mv
         L = float(L)
         w = self.w
@@ -1404,9 +1478,10 @@ class _Lattice:
             return pos
 
         if mode == 0 or pa == pb:
-            e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
-            rows.append((0.0, L, w[pa], w[pb], {k: float(v[0]) for k, v in e.items()
-                                                if k != "ok"}))
+            if pre is None:
+                e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
+                pre = {k: float(v[0]) for k, v in e.items() if k != "ok"}
+            rows.append((0.0, L, w[pa], w[pb], pre))
         elif mode == 1 and pb > pa:
             end = curve(self.trac, range(pa, pb), 0.0)
             hold(pb, end, L)

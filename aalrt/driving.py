@@ -112,6 +112,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -1671,6 +1672,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     opts.update(info)
     res = _result(g, path, "optimal", r, opts)
     _warn_time(res, float(running_time_s), time_tol_s)
+    _warn_costing(res)
     return res
 
 
@@ -1709,6 +1711,7 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
                     time_penalty=None, **bounds, **info)
         out.append(_result(g, path, "optimal", r, opts))
         _warn_time(out[-1], T, time_tol_s)
+        _warn_costing(out[-1])
     return out
 
 
@@ -1971,6 +1974,32 @@ class _TimeSearch:
         return best[2], dict(lagrange_multiplier=lam_used, duality_gap_bound_J=gap,
                              passes=self.passes - start,
                              min_time_s=self.fast[0] if self.fast is not None else None)
+
+
+COSTING_TOL = 0.05
+"""Largest share [%] of the traction supply energy by which a result's net energy may lie
+below its path re-costed every 0.1 m (:meth:`DrivingResult.recost`) before
+:func:`optimal_run` warns (issue 18's bound). The known case past it: a coast or brake
+edge inside a clothoid, whose curve force the DP takes at its mean over pieces of up to
+:data:`aalrt._driving_track.CLOTHOID_PIECE_M` (Ridge -> Market of
+``data/lines/example_ttobench.json``: 0.68 % at 1 m / 0.05 m/s, 80 s)."""
+
+
+class CostingWarning(UserWarning):
+    """A driving result's net energy is below its own path re-costed finely."""
+
+
+def _warn_costing(res) -> None:
+    """Warn when ``res`` reports less energy than its path costs (:data:`COSTING_TOL`)."""
+    rc = res.recost()["net_energy_J"]
+    scale = max(abs(res.traction_energy_J), 1.0)
+    gap = 100.0 * (rc - res.net_energy_J) / scale
+    if gap > COSTING_TOL:
+        warnings.warn(
+            f"{res.segment.label}: the DP's net energy {res.net_energy_J / 1e6:.4f} MJ is "
+            f"{gap:.3f} % of the traction energy below its path re-costed every 0.1 m "
+            f"({rc / 1e6:.4f} MJ; bound {COSTING_TOL:g} %): use recost_net_MJ of summary() "
+            f"for this run's energy", CostingWarning, stacklevel=3)
 
 
 def _result(g, path, method, receptivity, opts):
@@ -2349,6 +2378,6 @@ def trip_totals(table: pd.DataFrame) -> pd.DataFrame:
     return sum_trips(table.rename(columns={"strategy": "braking"}), "cbr")
 
 
-__all__ = ["REGIMES", "DrivingResult", "compare_run", "edge_energy", "flat_out",
+__all__ = ["COSTING_TOL", "CostingWarning", "REGIMES", "DrivingResult", "compare_run", "edge_energy", "flat_out",
            "line_comparison", "minimum_running_time", "optimal_front", "optimal_run",
            "optimal_run_nlp", "optimal_runs", "trip_totals"]

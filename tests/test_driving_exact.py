@@ -351,3 +351,21 @@ def test_an_early_result_says_so_and_a_string_time_is_refused():
     for bad in ("600", True, -5.0, float("nan")):
         with pytest.raises(ValueError, match="running_time_s must be a number of seconds"):
             aalrt.optimal_run(veh, seg, bad)
+
+
+def test_a_result_cheaper_than_its_own_path_says_so():
+    """Issue 18's bound (0.05 % of the traction energy) is missed inside clothoids, whose
+    curve force the DP takes at its mean over pieces: Ridge -> Market of the example line
+    reports less than its path re-costed every 0.1 m costs, and optimal_run says so
+    (CostingWarning naming the run and both energies); Market -> Ridge stays within it."""
+    from aalrt.driving import CostingWarning
+
+    line = aalrt.Line.from_file(aalrt.vehicle.data_dir() / "lines" / "example_ttobench.json")
+    veh = aalrt.Vehicle.aalrt()
+    with pytest.warns(CostingWarning, match=r"Ridge -> Market: the DP's net energy .* below"):
+        res = aalrt.optimal_run(veh, line.segment("Ridge", "Market"), 80.0, ds=4.0, dv=0.2)
+    assert res.summary()["recost_diff_pct"] > 0.05
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CostingWarning)
+        res = aalrt.optimal_run(veh, line.segment("Market", "Ridge"), 80.0, ds=4.0, dv=0.2)
+    assert abs(res.summary()["recost_diff_pct"]) <= 0.05

@@ -2,6 +2,8 @@
 marginal energy per second, optimal driving traces in the day, the store lever's periodic
 steady state, and the lever table's shape and bands. Synthetic lines (seconds in total)."""
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,6 +12,8 @@ from test_service_day import P, _net, _profiles  # the synthetic line and networ
 from aalrt import Line, Vehicle
 from aalrt.supply import service as V
 from aalrt.supply.answer import (
+    ReceptivityWarning,
+    _receptivity_sweep,
     answer_table,
     receptivity_fixed_point,
     run_receptivity,
@@ -186,15 +190,139 @@ def test_run_receptivity_of_a_lone_train_is_what_its_own_line_takes():
     assert full.receptivity_injected.to_numpy() == pytest.approx(1.0, abs=1e-6)
 
 
-def test_receptivity_fixed_point_reports_its_iterations(little_line):
+def _old_run_receptivity(profiles, network, headway_s, dwell_s=30.0, n_offsets=12, dt=1.0):
+    """run_receptivity as it was before it read offset_band_sweep's load flows: one load flow
+    per offset (the reference its numbers must keep)."""
+    from aalrt.supply.loadflow import load_flow
+    from aalrt.supply.timetable import TrainPowers
+
+    H, n = float(headway_s), int(n_offsets)
+    dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
+          for d in ("forward", "reverse")}
+    t0, span = V.steady_window(profiles, H, {d: 0.0 for d in dw}, dw, dt)
+    per = V._direction_period(profiles, H, dw, t0, span, dt)
+    fw, rv = per["forward"], per["reverse"]
+    nf, steps = fw.power_W.shape[1], int(round(H / dt))
+    edges = np.asarray(profiles.chainage, float)
+    offered = {d: np.zeros(len(profiles.runs[d])) for d in dw}
+    injected = {d: np.zeros(len(profiles.runs[d])) for d in dw}
+    tot_inj = tot_saved = 0.0
+    for k in range(n):
+        shift = int(round(k * steps / n))
+
+        def cat(name, shift=shift):
+            return np.hstack([getattr(fw, name), np.roll(getattr(rv, name), shift, axis=0)])
+
+        tp = TrainPowers(t0, dt, cat("power_W"), cat("traction_W"), cat("regen_W"),
+                         cat("aux_W"), cat("position_m"), cat("active"), {})
+        lf, ref = load_flow(tp, network), load_flow(V.no_regen(tp), network)
+        off = np.maximum(-lf.requested_W, 0) * dt
+        inj = np.maximum(-lf.train_power_W, 0) * dt
+        tot_inj += inj.sum()
+        tot_saved += ((ref.substation_W.sum() - ref.inverter_W.sum())
+                      - (lf.substation_W.sum() - lf.inverter_W.sum())) * dt
+        seg = np.clip(np.searchsorted(edges, tp.position_m, side="right") - 1, 0,
+                      len(edges) - 2)
+        for d, cols in (("forward", slice(0, nf)), ("reverse", slice(nf, None))):
+            idx = seg[:, cols] if d == "forward" else len(edges) - 2 - seg[:, cols]
+            np.add.at(offered[d], idx.ravel(), off[:, cols].ravel())
+            np.add.at(injected[d], idx.ravel(), inj[:, cols].ravel())
+    scale = tot_saved / tot_inj
+    rows = []
+    for d in dw:
+        for i, r in enumerate(profiles.runs[d]):
+            rec = injected[d][i] / offered[d][i] if offered[d][i] > 0 else 1.0
+            rows.append(dict(direction=d, run=r.label, offered_kWh=offered[d][i] / V.KWH,
+                             receptivity_injected=rec,
+                             receptivity_effective=min(1.0, max(0.0, rec * scale))))
+    return pd.DataFrame(rows).set_index(["direction", "run"])
+
+
+@pytest.mark.parametrize("headway", [240.0, 600.0])
+def test_one_set_of_load_flows_gives_the_old_receptivities_and_sweep(headway):
+    """The fixed point's drive reads each run's receptivity from the sweep's own load flows
+    (one set instead of two): the numbers are those of the old per-offset path and of
+    offset_band_sweep, to 1e-9."""
+    prof, net = _profiles(), _net()
+    rec, sweep = _receptivity_sweep(prof, net, headway, n_offsets=4)
+    old = _old_run_receptivity(prof, net, headway, n_offsets=4)
+    pd.testing.assert_frame_equal(rec, old, rtol=1e-9, atol=1e-12)
+    ref = V.offset_band_sweep(prof, net, headway, offset_step_s=headway / 4)
+    num = ref.select_dtypes("number").columns
+    pd.testing.assert_frame_equal(sweep[num], ref[num], rtol=1e-9, atol=1e-12)
+    pd.testing.assert_frame_equal(run_receptivity(prof, net, headway, n_offsets=4), old,
+                                  rtol=1e-9, atol=1e-12)
+    assert not rec.receptivity_injected.eq(1.0).all()   # a case where the line refuses some
+
+
+@pytest.fixture(scope="module")
+def fixed_point(little_line):
     net = _net(positions=(0.0, 1750.0), length=1750.0)
-    prof, hist, rec = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
-                                              n_offsets=4, max_iter=2, tol=0.02, ds=4.0,
-                                              dv=0.2, penalties=PENALTIES)
-    assert 1 <= len(hist) <= 2
-    assert hist.assumed_mean.iloc[0] == 1.0            # iteration 0: the thesis's assumption
-    # the run receptivities it ends on are the ones it assumed, or it says it stopped early
-    assert hist.largest_move.iloc[-1] <= 0.02 or len(hist) == 2
-    assert ((rec.receptivity_effective >= 0) & (rec.receptivity_effective <= 1)).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ReceptivityWarning)   # it must settle here
+        return receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0, n_offsets=4,
+                                       max_iter=6, tol=0.02, ds=4.0, dv=0.2,
+                                       penalties=PENALTIES), net
+
+
+def test_receptivity_fixed_point_settles_and_its_history_is_honest(fixed_point, little_line):
+    (prof, hist, rec), net = fixed_point
+    assert hist.attrs["converged"] and hist.largest_move.iloc[-1] <= 0.02
+    assert (hist.largest_move.iloc[:-1] > 0.02).all()     # it stopped at the first fixed point
+    assert len(hist) >= 2                                 # r = 1 is not one on this line
+    assert hist.assumed_mean.iloc[0] == 1.0               # drive 0: the thesis's assumption
+    # the last drive's receptivities are what it assumed to within tol, and the history's
+    # residual is exactly that difference
+    assert (rec.receptivity_effective - rec.assumed).abs().max() == pytest.approx(
+        hist.largest_move.iloc[-1], abs=1e-12)
+    assert rec.assumed.mean() == pytest.approx(hist.assumed_mean.iloc[-1], abs=1e-12)
+    # the receptivities returned are those of the traces returned, through the same sweep
+    again, sweep = _receptivity_sweep(prof, net, 600.0, n_offsets=4)
+    assert again.receptivity_effective.to_numpy() == pytest.approx(
+        rec.receptivity_effective.to_numpy(), abs=1e-12)
+    assert hist.net_supply_kWh_per_h_median.iloc[-1] == pytest.approx(
+        sweep.net_supply_kWh_per_h.median(), rel=1e-12)
+    assert hist.day_kWh_median.to_numpy() == pytest.approx(
+        18 * hist.net_supply_kWh_per_h_median.to_numpy())
+    # a run's step is its weight (<= 1) times its residual; none after the last drive
+    assert (hist.step.iloc[:-1] <= hist.largest_move.iloc[:-1] + 1e-12).all()
+    assert np.isnan(hist.step.iloc[-1])
+    assert hist.day_change_from_first_pct.iloc[0] == 0.0
+    assert hist.day_change_from_first_pct.iloc[-1] == pytest.approx(
+        100 * (hist.day_kWh_median.iloc[-1] / hist.day_kWh_median.iloc[0] - 1))
     # assuming the line takes less makes braking pay less: never less coasting than at r = 1
     assert hist.coasting_m.iloc[-1] >= hist.coasting_m.iloc[0] - 1e-6
+    assert "fixed point" in prof.driving
+
+
+def test_receptivity_fixed_point_relaxed_step_is_the_share_asked(little_line):
+    """w = 0.5 without adaptation: every run moves half its residual, so the next drive
+    assumes, on average, half-way between what the last assumed and found."""
+    net = _net(positions=(0.0, 1750.0), length=1750.0)
+    with pytest.warns(ReceptivityWarning, match="not settled in 2 drives"):
+        _, hist, _ = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
+                                             n_offsets=4, max_iter=2, tol=0.02,
+                                             relaxation=0.5, adaptive=False, ds=4.0, dv=0.2,
+                                             penalties=PENALTIES)
+    assert hist.step.iloc[0] == pytest.approx(0.5 * hist.largest_move.iloc[0], abs=1e-12)
+    assert hist.assumed_mean.iloc[1] == pytest.approx(
+        0.5 * (hist.assumed_mean.iloc[0] + hist.found_mean.iloc[0]), abs=1e-12)
+
+
+def test_receptivity_fixed_point_says_when_it_did_not_settle(little_line):
+    net = _net(positions=(0.0, 1750.0), length=1750.0)
+    with pytest.warns(ReceptivityWarning, match=r"not settled in 1 drives .* largest move"):
+        prof, hist, rec = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
+                                                  n_offsets=4, max_iter=1, tol=0.02, ds=4.0,
+                                                  dv=0.2, penalties=PENALTIES)
+    assert not hist.attrs["converged"] and len(hist) == 1
+    assert hist.largest_move.iloc[0] > 0.02 and "not settled" in prof.driving
+
+
+def test_receptivity_fixed_point_refuses_bad_options(little_line):
+    net = _net(positions=(0.0, 1750.0), length=1750.0)
+    for kw, msg in ((dict(relaxation=0.0), "relaxation must lie in"),
+                    (dict(quantum=0.0), "quantum must lie in"),
+                    (dict(max_iter=0), "max_iter must be >= 1")):
+        with pytest.raises(ValueError, match=msg):
+            receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0, **kw)

@@ -258,46 +258,24 @@ def _store_job(offset_s, profiles, network, headway_s, dwell_s, n_periods, optio
 
 
 # ------------------------------------------------------------------ receptivity per run
-def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
-                    dwell_s=30.0, n_offsets: int = 12, dt: float = 1.0,
-                    **options) -> pd.DataFrame:
-    """Each run's share of its offered regeneration the line takes, over the offsets.
+class ReceptivityWarning(UserWarning):
+    """:func:`receptivity_fixed_point` stopped at its iteration cap before it settled."""
 
-    The steady period (:func:`steady_window`) of a regular timetable at ``n_offsets``
-    offsets k H / n_offsets, through the load flow; every step of a train between two
-    stations belongs to the run between them. ``receptivity_injected`` is the run's injected
-    over its offered energy summed over the offsets (the expectation over a free phase);
-    ``receptivity_effective`` scales it by the line's effective over injected share (the
-    regenerated current's own line losses, which the load flow cannot assign to a run).
 
-    Returns
-    -------
-    pandas.DataFrame
-        Index (direction, run label); ``offered_kWh`` (per period, summed over offsets),
-        ``receptivity_injected``, ``receptivity_effective`` [-].
-    """
+def _receptivity_sweep(profiles: LineProfiles, network: Network, headway_s: float,
+                       dwell_s=30.0, n_offsets: int = 12, dt: float = 1.0,
+                       **options) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """:func:`run_receptivity` and :func:`offset_band_sweep` at the same offsets, from one
+    set of load flows (the sweep's; each run's share read from them)."""
     H, n = float(headway_s), int(n_offsets)
-    dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
-          for d in DIRECTIONS}
-    t0, span = steady_window(profiles, H, {d: 0.0 for d in DIRECTIONS}, dw, dt)
-    per = _direction_period(profiles, H, dw, t0, span, dt)
-    fw, rv = per["forward"], per["reverse"]
-    nf = fw.power_W.shape[1]
-    steps = int(round(H / dt))
+    if n < 1:
+        raise ValueError(f"n_offsets must be >= 1, got {n_offsets!r}")
     edges = np.asarray(profiles.chainage, float)
     offered = {d: np.zeros(len(profiles.runs[d])) for d in DIRECTIONS}
     injected = {d: np.zeros(len(profiles.runs[d])) for d in DIRECTIONS}
     tot = dict(inj=0.0, saved=0.0)
-    for k in range(n):
-        shift = int(round(k * steps / n))
 
-        def cat(name, shift=shift):
-            return np.hstack([getattr(fw, name), np.roll(getattr(rv, name), shift, axis=0)])
-
-        tp = TrainPowers(t0, dt, cat("power_W"), cat("traction_W"), cat("regen_W"),
-                         cat("aux_W"), cat("position_m"), cat("active"), {})
-        lf = load_flow(tp, network, **options)
-        ref = load_flow(no_regen(tp), network, **options)
+    def read(ks, tp, lf, ref, nf):
         off = np.maximum(-lf.requested_W, 0) * dt
         inj = np.maximum(-lf.train_power_W, 0) * dt
         tot["inj"] += inj.sum()
@@ -309,6 +287,9 @@ def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
             idx = seg[:, cols] if d == "forward" else len(edges) - 2 - seg[:, cols]
             np.add.at(offered[d], idx.ravel(), off[:, cols].ravel())
             np.add.at(injected[d], idx.ravel(), inj[:, cols].ravel())
+
+    sweep = offset_band_sweep(profiles, network, H, dwell_s, offset_step_s=H / n, dt=dt,
+                              on_flow=read, **options)
     scale = tot["saved"] / tot["inj"] if tot["inj"] > 0 else 1.0
     rows = []
     for d in DIRECTIONS:
@@ -318,62 +299,166 @@ def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
             rows.append(dict(direction=d, run=r.label, offered_kWh=o / KWH,
                              receptivity_injected=rec,
                              receptivity_effective=min(1.0, max(0.0, rec * scale))))
-    return pd.DataFrame(rows).set_index(["direction", "run"])
+    return pd.DataFrame(rows).set_index(["direction", "run"]), sweep
+
+
+def run_receptivity(profiles: LineProfiles, network: Network, headway_s: float,
+                    dwell_s=30.0, n_offsets: int = 12, dt: float = 1.0,
+                    **options) -> pd.DataFrame:
+    """Each run's share of its offered regeneration the line takes, over the offsets.
+
+    The steady period (:func:`steady_window`) of a regular timetable at ``n_offsets``
+    offsets k H / n_offsets (H / n_offsets a whole multiple of ``dt``), through the load
+    flows of :func:`offset_band_sweep` (read through its ``on_flow``); every step of a train
+    between two stations belongs to the run between them. ``receptivity_injected`` is the
+    run's injected over its offered energy summed over the offsets (the expectation over a
+    free phase); ``receptivity_effective`` scales it by the line's effective over injected
+    share (the regenerated current's own line losses, which the load flow cannot assign to a
+    run), clipped to [0, 1].
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (direction, run label); ``offered_kWh`` (per period, summed over offsets),
+        ``receptivity_injected``, ``receptivity_effective`` [-].
+    """
+    return _receptivity_sweep(profiles, network, headway_s, dwell_s, n_offsets, dt,
+                              **options)[0]
 
 
 def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network: Network,
                             headway_s: float, supplement: float = 0.05, n_offsets: int = 12,
-                            dwell_s=30.0, max_iter: int = 4, tol: float = 0.01,
-                            executor=None, **grid) -> tuple[LineProfiles, pd.DataFrame,
-                                                            pd.DataFrame]:
+                            dwell_s=30.0, max_iter: int = 6, tol: float = 0.02,
+                            relaxation: float = 1.0, adaptive: bool = True,
+                            quantum: float | None = None,
+                            executor=None, span_h: float = 18.0,
+                            **grid) -> tuple[LineProfiles, pd.DataFrame, pd.DataFrame]:
     """Optimal driving that assumes the receptivity the load flow then gives it.
 
-    Iteration 0 drives every run (slack allocated, :func:`trip_driving`) assuming the
-    thesis's receptivity 1; each iteration then runs the day's steady period over the offsets
-    (:func:`run_receptivity`), gives each run its effective receptivity, and drives again,
-    until no run's receptivity moves by more than ``tol`` or ``max_iter`` drives.
+    Drive 0 drives every run (slack allocated, :func:`trip_driving`) assuming the thesis's
+    receptivity r_0 = 1. Drive k runs the day's steady period over the offsets with the
+    traces driven for r_k (:func:`run_receptivity`, the same load flows giving the day's
+    band) and finds each run's effective receptivity F(r_k). The residual
+    max |F(r_k) - r_k| over the runs is the test: drive k is a fixed point when it is at most
+    ``tol``, and the iteration stops there. Otherwise the next drive assumes the relaxed
+    update r_{k+1} = r_k + w (F(r_k) - r_k), w = ``relaxation`` (w = 1: the plain
+    substitution). With ``adaptive`` each run keeps its own w, halved (down to 1/16) whenever
+    its residual F(r) - r changes sign from the drive before: the run overshot (a driving
+    for a lower receptivity coasts more, brakes less and offers less regeneration, which the
+    line may then take a larger share of; a DP driving may flip between paths), so the
+    damping is where the oscillation is and the runs that converge monotonically keep the
+    full step. The update is rounded to a multiple of ``quantum`` if given (a coarser set of
+    assumptions, so that a DP driving does not flip between paths on a small change) and
+    clipped to [0, 1].
+    A :class:`ReceptivityWarning` naming the last residual is issued if ``max_iter`` drives
+    end without a fixed point; the result is then the last drive's.
+
+    Parameters
+    ----------
+    max_iter : int
+        Most drives (each an optimal driving of every run and one set of load flows). [-]
+    tol : float
+        Largest residual |F(r) - r| of a run accepted as a fixed point. [-]
+    relaxation : float
+        w in (0, 1], each run's starting weight. [-]
+    adaptive : bool
+        Halve a run's weight when its residual changes sign. [-]
+    quantum : float, optional
+        Step the assumed receptivities are rounded to (None: not rounded). [-]
+    span_h : float
+        Span the history's day energies are scaled to (the steady period per hour x it). [h]
 
     Returns
     -------
     profiles : LineProfiles
         The last drive's traces.
     history : pandas.DataFrame
-        Per iteration: the median and band of the day's net supply per hour over the offsets
-        [kWh/h], the mean and smallest run receptivity assumed and found [-], the largest
-        move [-], the coasting and braking distance of all runs [m].
+        Per drive: the receptivity assumed and found (mean, smallest) [-], the residual
+        ``largest_move`` = max |F(r_k) - r_k| [-], ``step`` = max |r_{k+1} - r_k| assumed next
+        (NaN on the last drive) [-], ``smallest_weight`` (the least w a run stepped with),
+        the day's net supply (median / min / max over the
+        offsets) per hour [kWh/h] and over ``span_h`` [kWh], its change from drive 0 and from
+        the drive before [%], and the coasting and braking distance of all runs [m].
+        ``attrs``: ``converged`` (bool), ``residual``, ``tol``, ``relaxation``, ``adaptive``,
+        ``quantum``.
     receptivity : pandas.DataFrame
         :func:`run_receptivity` of the last drive, with the receptivity it assumed.
     """
+    import warnings
+
     vehicle = vehicle or Vehicle.aalrt()
     line = line or Line.aalrt()
+    w = float(relaxation)
+    if not (0.0 < w <= 1.0):
+        raise ValueError(f"relaxation must lie in (0, 1] (the share of the move taken), got "
+                         f"{relaxation!r}")
+    if quantum is not None and not (0.0 < float(quantum) <= 0.5):
+        raise ValueError(f"quantum must lie in (0, 0.5] or be None, got {quantum!r}")
+    if int(max_iter) < 1:
+        raise ValueError(f"max_iter must be >= 1, got {max_iter!r}")
+    if not (float(tol) > 0):
+        raise ValueError(f"tol must be > 0, got {tol!r}")
     label = f"optimal +{100 * float(supplement):g} % allocated"
-    assumed, rows = 1.0, []
+    assumed, rows, converged = None, [], False
+    weight, last_gap = {}, {}
     for it in range(int(max_iter)):
-        prof, _ = trip_driving(vehicle, line, (supplement,), assumed, executor, **grid)
+        prof, _ = trip_driving(vehicle, line, (supplement,),
+                               1.0 if assumed is None else assumed, executor, **grid)
         p = prof[label]
-        sweep = offset_band_sweep(p, network, headway_s, dwell_s,
-                                  offset_step_s=float(headway_s) / n_offsets)
-        rec = run_receptivity(p, network, headway_s, dwell_s, n_offsets)
+        rec, sweep = _receptivity_sweep(p, network, headway_s, dwell_s, n_offsets)
         found = rec.receptivity_effective.to_dict()
-        prev = (assumed if isinstance(assumed, dict)
-                else {k: assumed for k in found})
-        move = max(abs(found[k] - prev[k]) for k in found)
+        prev = assumed if assumed is not None else {k: 1.0 for k in found}
+        residual = max(abs(found[k] - prev[k]) for k in found)
         res = [r for d in DIRECTIONS for r in p.results[d]]
-        rows.append(dict(iteration=it, net_supply_kWh_per_h_median=float(
-            sweep.net_supply_kWh_per_h.median()), net_supply_kWh_per_h_min=float(
-            sweep.net_supply_kWh_per_h.min()), net_supply_kWh_per_h_max=float(
-            sweep.net_supply_kWh_per_h.max()),
-            assumed_mean=float(np.mean(list(prev.values()))),
-            assumed_min=float(min(prev.values())),
-            found_mean=float(np.mean(list(found.values()))),
-            found_min=float(min(found.values())), largest_move=move,
-            coasting_m=sum(r.coasting_m for r in res), braking_m=sum(r.braking_m for r in res)))
+        net = sweep.net_supply_kWh_per_h
+        rows.append(dict(iteration=it, assumed_mean=float(np.mean(list(prev.values()))),
+                         assumed_min=float(min(prev.values())),
+                         found_mean=float(np.mean(list(found.values()))),
+                         found_min=float(min(found.values())), largest_move=residual,
+                         step=np.nan, smallest_weight=np.nan,
+                         net_supply_kWh_per_h_median=float(net.median()),
+                         net_supply_kWh_per_h_min=float(net.min()),
+                         net_supply_kWh_per_h_max=float(net.max()),
+                         day_kWh_median=float(net.median()) * span_h,
+                         coasting_m=sum(r.coasting_m for r in res),
+                         braking_m=sum(r.braking_m for r in res)))
         rec = rec.assign(assumed=[prev[k] for k in rec.index])
-        if move <= tol:
+        if residual <= tol:
+            converged = True
             break
-        assumed = found
-    p.driving = f"{label}, receptivity from the load flow"
-    return p, pd.DataFrame(rows), rec
+        if it == int(max_iter) - 1:
+            break
+        nxt = {}
+        for k in found:
+            gap = found[k] - prev[k]
+            if adaptive and k in last_gap and gap * last_gap[k] < 0:
+                weight[k] = max(weight.get(k, w) / 2, 1 / 16)   # it overshot: halve its step
+            last_gap[k] = gap
+            r = prev[k] + weight.get(k, w) * gap
+            if quantum is not None:
+                r = float(quantum) * round(r / float(quantum))
+            nxt[k] = min(1.0, max(0.0, r))
+        rows[-1]["step"] = max(abs(nxt[k] - prev[k]) for k in found)
+        rows[-1]["smallest_weight"] = min(weight.get(k, w) for k in found)
+        assumed = nxt
+    hist = pd.DataFrame(rows)
+    d0 = hist.day_kWh_median.iloc[0]
+    hist["day_change_from_first_pct"] = 100 * (hist.day_kWh_median / d0 - 1)
+    hist["day_change_from_previous_pct"] = 100 * (hist.day_kWh_median
+                                                  / hist.day_kWh_median.shift() - 1)
+    hist.attrs.update(converged=converged, residual=float(hist.largest_move.iloc[-1]),
+                      tol=float(tol), relaxation=w, adaptive=bool(adaptive), quantum=quantum)
+    if not converged:
+        worst = max(found, key=lambda k: abs(found[k] - prev[k]))
+        warnings.warn(f"receptivity_fixed_point: not settled in {len(hist)} drives (max_iter="
+                      f"{int(max_iter)}): the largest move of a run's receptivity on the last "
+                      f"drive is {hist.largest_move.iloc[-1]:.3f} > tol={float(tol):g} (run "
+                      f"{worst[1]!r}, {worst[0]}: assumed {prev[worst]:.3f}, found "
+                      f"{found[worst]:.3f}); the result is the last drive's",
+                      ReceptivityWarning, stacklevel=2)
+    p.driving = (f"{label}, receptivity from the load flow "
+                 f"({'fixed point' if converged else 'not settled'}, {len(hist)} drives)")
+    return p, hist, rec
 
 
 # ------------------------------------------------------------------ the table
@@ -509,5 +594,5 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
     return table, details
 
 
-__all__ = ["FRONT_PENALTIES", "answer_table", "receptivity_fixed_point", "run_receptivity",
-           "store_period_row", "trip_driving"]
+__all__ = ["FRONT_PENALTIES", "ReceptivityWarning", "answer_table", "receptivity_fixed_point",
+           "run_receptivity", "store_period_row", "trip_driving"]

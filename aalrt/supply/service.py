@@ -328,7 +328,7 @@ def _sums(lf, n_off, n):
 
 def offset_band_sweep(profiles: LineProfiles, network: Network, headway_s: float, dwell_s=30.0,
                       offset_step_s: float = 1.0, dt: float = 1.0, max_steps: int = 40_000,
-                      **options) -> pd.DataFrame:
+                      on_flow=None, **options) -> pd.DataFrame:
     """The steady period at every offset k * offset_step_s in [0, H), by one stacked load flow.
 
     Exact shortcut of :func:`offset_sweep` with ``span_s="period"``: in the steady state the
@@ -347,6 +347,12 @@ def offset_band_sweep(profiles: LineProfiles, network: Network, headway_s: float
         Resolution of the sweep, a multiple of ``dt`` (1 s: every offset the 1-s grid has). [s]
     max_steps : int
         Steps per load-flow call (memory). [-]
+    on_flow : callable, optional
+        Called as ``on_flow(shifts, trains, flow, flow_no_regen, n_forward)`` after each
+        load-flow call (``shifts``: the reverse direction's shifts [steps] stacked in
+        ``trains``, whose first ``n_forward`` columns are the forward trains), so that a
+        caller can read more from the same load flows
+        (:func:`aalrt.supply.answer.run_receptivity`).
     **options
         Passed to :func:`aalrt.supply.load_flow`.
 
@@ -384,8 +390,12 @@ def offset_band_sweep(profiles: LineProfiles, network: Network, headway_s: float
 
         tp = TrainPowers(t0, dt, stack("power_W"), stack("traction_W"), stack("regen_W"),
                          stack("aux_W"), stack("position_m"), stack("active"), {})
-        acc.append(_sums(load_flow(tp, network, **options), ks.size, n))
-        ref.append(_sums(load_flow(no_regen(tp), network, **options), ks.size, n))
+        lf = load_flow(tp, network, **options)
+        lf0 = load_flow(no_regen(tp), network, **options)
+        acc.append(_sums(lf, ks.size, n))
+        ref.append(_sums(lf0, ks.size, n))
+        if on_flow is not None:
+            on_flow(ks, tp, lf, lf0, fw.power_W.shape[1])
     cat = {k: np.concatenate([a[k] for a in acc]) for k in acc[0]}
     base = np.concatenate([r["substation_J"] - r["regen_returned_J"] for r in ref])
     net_supply = cat["substation_J"] - cat["regen_returned_J"]

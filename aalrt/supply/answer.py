@@ -57,7 +57,6 @@ from .network import Network
 from .service import (
     BAND,
     KWH,
-    _direction_period,
     _map,
     _sums,
     allocate_slack,

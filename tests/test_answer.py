@@ -158,6 +158,34 @@ def test_answer_table_bands_and_shares():
     assert e.loc[(rev, 4.0), "median"] <= e.loc[("gentle", 4.0), "median"] + 1e-9
 
 
+def test_answer_table_timetable_row_is_a_band_over_the_searches_starts():
+    """The optimised-timetable row: the load-flow-judged search from each regular timetable
+    of the sweep; the cells are min / median / max over those searches, each no worse than
+    where it started, the least of them no worse than the best regular timetable."""
+    prof, net = _profiles(), _net()
+    tt_opts = dict(moves=("offset", "shift"), max_evals=20, steps_s=(10.0, 5.0))
+    table, details = answer_table({"base": prof}, net, headways_s=(240.0,), n_offsets=4,
+                                  store_kWh=0.0, timetable=tt_opts)
+    starts = details[("timetable starts", 240.0)]
+    assert starts.start_offset_s.tolist() == [0.0, 60.0, 120.0, 180.0]
+    assert (starts.net_supply_kWh <= starts.start_kWh + 1e-9).all()
+    sweep = details[("base", 240.0)]
+    assert starts.net_supply_kWh.min() <= sweep.net_supply_kWh.min() + 1e-9
+    row = table.loc[("base + optimised timetable", 4.0), "net_supply_kWh_day"]
+    for b in ("min", "median", "max"):
+        assert row[b] == pytest.approx(18 * getattr(starts.net_supply_kWh_per_h, b)())
+    best = details[("timetable", 240.0)]
+    assert best.energy_kWh == pytest.approx(starts.net_supply_kWh.min())
+    assert best.regular_kWh == pytest.approx(sweep.net_supply_kWh.min())   # the one to beat
+    # a representative subset, named by its count
+    _, d2 = answer_table({"base": prof}, net, headways_s=(240.0,), n_offsets=4, store_kWh=0.0,
+                         timetable=tt_opts, timetable_starts=2)
+    assert d2[("timetable starts", 240.0)].start_offset_s.tolist() == [0.0, 120.0]
+    with pytest.raises(ValueError, match="timetable_starts must be a whole number dividing"):
+        answer_table({"base": prof}, net, headways_s=(240.0,), n_offsets=4, store_kWh=0.0,
+                     timetable=tt_opts, timetable_starts=3)
+
+
 def test_answer_table_refuses_a_network_with_devices_and_a_bad_best():
     net = _net()
     with pytest.raises(ValueError, match="no stores or inverters"):

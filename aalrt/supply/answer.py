@@ -28,7 +28,9 @@ Issue 20, parts 4 and 6. Two steps:
      (:func:`aalrt.supply.service.offset_band_sweep`);
    * ``+ optimised timetable``: :func:`aalrt.supply.schedule_opt.search_timetable` (offset,
      dwell shifts, the base or a slower trace per run, judged by the load flow) on top of the
-     best driving row; one timetable, so its min = median = max (it chooses the offset);
+     best driving row, started from each regular timetable of the sweep (or an evenly spaced
+     subset, ``timetable_starts``): a local search, so its result depends on where it
+     starts; the band is min / median / max over the starting offsets;
    * ``+ stores``: a wayside store at every substation on top of the best driving row; stores
      carry charge between periods, so each offset runs ``n_periods`` steady periods and takes
      the last (:func:`store_period_row`, the drift between the last two periods reported);
@@ -470,11 +472,36 @@ def _cells(df: pd.DataFrame, span_h: float) -> dict:
     return out
 
 
+def _starts(sweep: pd.DataFrame, n_starts) -> list:
+    """Rows of ``sweep`` the timetable searches start from: every one, or ``n_starts``
+    evenly spaced (every len / n_starts-th offset)."""
+    n = len(sweep)
+    if n_starts is None:
+        return list(range(n))
+    k = int(n_starts)
+    if isinstance(n_starts, bool) or k != n_starts or not 1 <= k <= n or n % k:
+        raise ValueError(f"timetable_starts must be a whole number dividing the sweep's {n} "
+                         f"offsets (or None: all), got {n_starts!r}")
+    return list(range(0, n, n // k))
+
+
+def _timetable_job(k, variants, network, headway_s, sweep, dwell_s, options):
+    """The load-flow-judged search started from the regular timetable at row k of ``sweep``
+    (given to it as its only regular timetable: its seed)."""
+    from .schedule_opt import search_timetable
+
+    res = search_timetable(variants, network, headway_s, regular_sweep=sweep.iloc[[k]],
+                           dwell_s=dwell_s, **options)
+    best = sweep.loc[sweep["net_supply_kWh"].idxmin()]   # the timetable to beat, as before
+    return dataclasses.replace(res, regular_kWh=float(best["net_supply_kWh"]),
+                               regular_offset_s=float(best["offset_s"]))
+
+
 def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.0),
                  best: str | None = None, n_offsets: int = 12, dwell_s=30.0,
                  span_h: float = 18.0, store_kWh: float = 10.0, n_periods: int = 16,
-                 timetable: dict | None = None, executor=None,
-                 progress=None) -> tuple[pd.DataFrame, dict]:
+                 timetable: dict | None = None, timetable_starts: int | None = None,
+                 executor=None, progress=None) -> tuple[pd.DataFrame, dict]:
     """Net supply energy of a service day per lever and headway, min / median / max over offsets.
 
     Parameters
@@ -498,7 +525,12 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
     timetable : dict, optional
         Options of :func:`aalrt.supply.schedule_opt.search_timetable` for the
         ``+ optimised timetable`` row (None: no such row); ``variants`` there may name
-        labels of ``levers`` (slower traces a run may take).
+        labels of ``levers`` (slower traces a run may take). The search runs once from each
+        regular timetable of the best row's sweep (``timetable_starts``), so the row's band
+        is min / median / max over the searches' results by their starting offset.
+    timetable_starts : int, optional
+        Number of starting offsets, evenly spaced over the sweep's (dividing ``n_offsets``;
+        None: every offset). [-]
     executor : concurrent.futures.Executor, optional
     progress : callable, optional
         Called with a short text after each cell (e.g. ``print``).
@@ -511,12 +543,11 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
         (the median day over the reference lever's median, same headway).
     details : dict
         The sweeps behind every cell (``{(lever, headway_s): DataFrame}``), the timetable
-        searches (``("timetable", h)``), the store rows (``("stores", h)``), the
+        search of least energy (``("timetable", h)``) and every search's start and result
+        (``("timetable starts", h)``), the store rows (``("stores", h)``), the
         reversible-substation trial (``("reversible", h)``: the median day with an inverter
         at each substation) and the site chosen (``("reversible site", h)``).
     """
-    from .schedule_opt import search_timetable
-
     if network.stores or network.inverters:
         raise ValueError("answer_table's network must have no stores or inverters: the "
                          "'+ stores' and '+ reversible' rows add them")
@@ -546,20 +577,35 @@ def answer_table(levers: dict, network: Network, headways_s=(180.0, 360.0, 1200.
             opts = dict(timetable)
             var = [base] + [levers[v] if isinstance(v, str) else v
                             for v in opts.pop("variants", [])]
-            res = search_timetable(var, network, h, regular_sweep=sweeps[best],
-                                   dwell_s=dwell_s, **opts)
-            pr = period_row(res.profiles, network, h, dwells=res.dwells_s,
-                            first_departure_s={"forward": 0.0, "reverse": res.offset_s})
-            if abs(pr["net_supply_kWh"] - res.energy_kWh) > 1e-6 * abs(res.energy_kWh) + 1e-9:
-                raise RuntimeError(f"timetable search at {h:g} s: its energy "
-                                   f"{res.energy_kWh:.6f} kWh does not re-evaluate "
-                                   f"({pr['net_supply_kWh']:.6f} kWh)")
-            row = {("net_supply_kWh_day", b): pr["net_supply_kWh_per_h"] * span_h for b in BAND}
-            row.update({("receptivity_effective", b): pr["receptivity_effective"]
-                        for b in BAND})
-            rows[(f"{best} + optimised timetable", h / 60)] = row
-            details[("timetable", h)] = res
-            note(f"+ optimised timetable, {h / 60:g} min")
+            sw = sweeps[best]
+            starts = _starts(sw, timetable_starts)
+            fn = functools.partial(_timetable_job, variants=var, network=network, headway_s=h,
+                                   sweep=sw, dwell_s=dwell_s, options=opts)
+            found = _map(executor, fn, starts)
+            res_rows = []
+            for k, res in zip(starts, found, strict=True):
+                pr = period_row(res.profiles, network, h, dwells=res.dwells_s,
+                                first_departure_s={"forward": 0.0, "reverse": res.offset_s})
+                if abs(pr["net_supply_kWh"] - res.energy_kWh) > (1e-6 * abs(res.energy_kWh)
+                                                                 + 1e-9):
+                    raise RuntimeError(f"timetable search at {h:g} s from offset "
+                                       f"{float(sw.offset_s.iloc[k]):g} s: its energy "
+                                       f"{res.energy_kWh:.6f} kWh does not re-evaluate "
+                                       f"({pr['net_supply_kWh']:.6f} kWh)")
+                res_rows.append(dict(start_offset_s=float(sw.offset_s.iloc[k]),
+                                     start_kWh=float(sw.net_supply_kWh.iloc[k]),
+                                     offset_s=res.offset_s, n_evals=res.n_evals,
+                                     net_supply_kWh=pr["net_supply_kWh"],
+                                     net_supply_kWh_per_h=pr["net_supply_kWh_per_h"],
+                                     receptivity_effective=pr["receptivity_effective"],
+                                     below_best_regular=1.0 - pr["net_supply_kWh"]
+                                     / float(sw.net_supply_kWh.min())))
+            tt = pd.DataFrame(res_rows).assign(headway_s=h, n_starts=len(starts),
+                                               n_offsets=len(sw))
+            rows[(f"{best} + optimised timetable", h / 60)] = _cells(tt, span_h)
+            details[("timetable", h)] = found[int(tt.net_supply_kWh.to_numpy().argmin())]
+            details[("timetable starts", h)] = tt
+            note(f"+ optimised timetable ({len(starts)} starts), {h / 60:g} min")
         if store_kWh > 0:
             fn = functools.partial(_store_job, profiles=base,
                                    network=network.with_storage(store_kWh * KWH),

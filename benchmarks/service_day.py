@@ -3,8 +3,9 @@
 Writes ``results/bench_service_day.csv``: one row per stage -- the CBR and DP-braking traces,
 optimal driving of all 42 runs at +3 / +5 % (fronts, slack allocated and uniform) through a
 process pool, and :func:`aalrt.supply.answer.answer_table` (3 headways x 12 offsets, six
-driving rows, the timetable search, stores and the reversible-substation trial) -- with its
-wall time. Target (issue 20): the whole table, offsets included, <= 10 min on 2 cores.
+driving rows, the timetable search from each of the 12 offsets, stores and the
+reversible-substation trial) -- with its wall time. Target (issue 20): the whole table, offsets
+included, <= 10 min on 2 cores.
 
     python benchmarks/service_day.py [DS_M DV_M_S]     # driving grid, default 2 m / 0.1 m/s
 """
@@ -52,7 +53,8 @@ def main(ds: float = 2.0, dv: float = 0.1, workers: int = 2) -> pd.DataFrame:
                                              ds=ds, dv=dv))
         levers = {"CBR": cbr, "optimal braking (DP)": dp, **prof}
         net = S.Network.aalrt(cbr.length_m)
-        stage("answer table (3 headways x 12 offsets, all levers)",
+        stage("answer table (3 headways x 12 offsets, all levers, timetable searched from 12 "
+              "starts)",
               lambda: answer_table(levers, net, HEADWAYS_S, best="optimal +5 % allocated",
                                    timetable=dict(moves=("offset", "shift"), max_evals=120),
                                    executor=ex))

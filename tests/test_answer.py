@@ -347,6 +347,19 @@ def test_receptivity_fixed_point_says_when_it_did_not_settle(little_line):
     assert hist.largest_move.iloc[0] > 0.02 and "not settled" in prof.driving
 
 
+def test_receptivity_fixed_point_quantum_rounds_the_assumptions(little_line):
+    net = _net(positions=(0.0, 1750.0), length=1750.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReceptivityWarning)   # two drives may not settle
+        _, hist, rec = receptivity_fixed_point(Vehicle.aalrt(), little_line, net, 600.0,
+                                               n_offsets=4, max_iter=2, tol=1e-6,
+                                               quantum=0.05, ds=4.0, dv=0.2,
+                                               penalties=PENALTIES)
+    q = rec.assumed.to_numpy() / 0.05
+    assert q == pytest.approx(np.round(q), abs=1e-9)          # multiples of the quantum
+    assert len(hist) == 2 and hist.attrs["quantum"] == 0.05
+
+
 def test_receptivity_fixed_point_refuses_bad_options(little_line):
     net = _net(positions=(0.0, 1750.0), length=1750.0)
     for kw, msg in ((dict(relaxation=0.0), "relaxation must lie in"),

@@ -25,10 +25,10 @@ venv: $(STAMP)
 # that environment's python and Jupyter kernel instead of creating .venv.
 ifeq ($(CONDA_DEFAULT_ENV),aalrt)
 run:
-	python -m aalrt.batch $(ARGS)
+	python -m aalrt.workbook.batch $(ARGS)
 else
 run: $(STAMP)
-	$(PY) -m aalrt.batch $(ARGS)
+	$(PY) -m aalrt.workbook.batch $(ARGS)
 endif
 
 test: $(STAMP)
@@ -55,7 +55,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check aalrt tests benchmarks
 
 notebooks: $(STAMP)
-	$(PY) -m aalrt.notebooks
+	$(PY) -m aalrt.workbook.notebooks
 
 # mealpy pins numpy<=1.26, so the library comparison runs in its own venv (.venv-bench)
 # and never changes the versions the tests and notebooks are pinned to.

@@ -1,16 +1,21 @@
 """aalrt: regenerative braking on the Addis Ababa Light Rail Transit.
 
 Data flow: :class:`Vehicle` and :class:`Line` (data/) -> physics functions
-(:mod:`~aalrt.resistance`, :mod:`~aalrt.adhesion`, :mod:`~aalrt.traction`)
+(:mod:`~aalrt.physics.resistance`, :mod:`~aalrt.physics.adhesion`, :mod:`~aalrt.physics.traction`)
 -> :class:`BrakingProblem` -> :func:`solve` -> :class:`BrakingResult` -> :mod:`aalrt.plots`.
 """
 
-from . import blending, io, supply, tables
-from .adhesion import adhesion_force, curtius_kniffler, jnr_adhesion, sncf_adhesion
-from .braking import BrakingProblem, BrakingResult, InfeasibleBrakingError
-from .driving import optimal_run
-from .line import Line, Segment
-from .resistance import (
+from . import io, supply
+from .analysis import tables
+from .braking.problem import BrakingProblem, BrakingResult, InfeasibleBrakingError
+from .braking.solvers import solve
+from .braking.thesis import thesis_problem, thesis_results
+from .driving.search import optimal_run
+from .io.line import Line, Segment
+from .io.vehicle import Vehicle
+from .physics import blending
+from .physics.adhesion import adhesion_force, curtius_kniffler, jnr_adhesion, sncf_adhesion
+from .physics.resistance import (
     area_davis,
     area_davis_coefficients,
     davis,
@@ -18,16 +23,13 @@ from .resistance import (
     grade_resistance,
     running_resistance,
 )
-from .solvers import solve
-from .thesis import thesis_problem, thesis_results
-from .traction import (
+from .physics.traction import (
     balancing_speed,
     max_braking_force,
     max_regen_force,
     regen_efficiency,
     tractive_effort,
 )
-from .vehicle import Vehicle
 
 __version__ = "0.1.0"
 

@@ -115,3 +115,11 @@ def decode_text(path, raw: bytes, kind: str, encoding: str = "utf-8") -> str:
     except UnicodeDecodeError as err:
         raise ValueError(f"{path}: not a UTF-8 text file (byte {err.start} is "
                          f"{raw[err.start:err.start + 1]!r}); {kind}") from None
+
+
+ROECKL_MIN_RADIUS_M = {"standard": 30.0, "metre": 20.0, "900mm": 17.0, "750mm": 10.0,
+                       "600mm": 5.0}
+"""Smallest radius Roeckl's formula holds for, per gauge: the offset of its tightest band
+(eq. 2.18 standard gauge: 4.91/(r - 30) for r <= 250 m; eqs. 2.19-2.22 the narrow gauges), where
+the formula's resistance becomes infinite. Radii at or below it are refused (by
+:func:`roeckl` and, at read time, by :func:`aalrt.io.ttobench.read_track`). [m]"""

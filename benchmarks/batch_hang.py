@@ -1,6 +1,6 @@
 """Repeated single-run batch: the hang of issue 19 part 1 is gone.
 
-Runs ``python -m aalrt.batch --seeds 1 --run Ayat-2:Ayat-1 --force`` (the run notebook,
+Runs ``python -m aalrt.workbook.batch --seeds 1 --run Ayat-2:Ayat-1 --force`` (the run notebook,
 then ``07_whole_line`` with its slider cell, where the batch used to hang) ``N`` times into
 a scratch folder, each under a wall-clock limit, and writes one row per run (seconds, exit
 status, hung or not) to ``results/bench_batch_hang.csv``.
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def main(n: int = 10, limit_s: float = 900.0) -> pd.DataFrame:
     rows = []
     with tempfile.TemporaryDirectory(prefix="aalrt-hang-") as out:
-        cmd = [sys.executable, "-m", "aalrt.batch", "--seeds", "1", "--run", "Ayat-2:Ayat-1",
+        cmd = [sys.executable, "-m", "aalrt.workbook.batch", "--seeds", "1", "--run", "Ayat-2:Ayat-1",
                "--force", "--workers", "1", "--out", out]
         for i in range(n):
             t = time.perf_counter()

@@ -3,7 +3,7 @@
 Writes ``results/bench_braking.csv``: one row per run, method and accounting, with the
 energy found and the wall time of the solve (best of ``REPEAT``). Targets (issue 3): one DP
 solve (N = 100 steps, >= 400 deceleration levels, jerk on) under 0.5 s, all runs under 15 s.
-``dp`` is the refined DP (exact to ``aalrt.solvers.DP_RTOL``, issue 10), ``dp-grid`` the
+``dp`` is the refined DP (exact to ``aalrt.braking.solvers.DP_RTOL``, issue 10), ``dp-grid`` the
 401-level grid alone (``refine=False``), to show what the refinement costs and gains; the
 runs whose station spacing limits the braking distance cost most (a multiplier search per
 refinement pass). The thesis's accounting goes with its regeneration model.

@@ -27,7 +27,7 @@ stopped and recorded as such. Times are wall-clock on a shared machine; ``load``
 in a fresh process) and keeps the fastest, ``runs`` says how many.
 
 ``kernel``: ``numpy`` (the pure-numpy DP, ``AALRT_NUMBA=0``) or ``numba`` (the compiled
-inner loops of :mod:`aalrt._dp_kernel`, where numba is installed); ``--kernel both`` (the
+inner loops of :mod:`aalrt.driving.kernel`, where numba is installed); ``--kernel both`` (the
 default where numba is installed) measures every case under each. Each process first runs a
 small untimed solve (a 4 m / 0.2 m/s grid of the level run), so that the times exclude
 numba's loading of its compiled kernels (about 1-1.5 s once per process: ``warm_s``, the
@@ -79,7 +79,7 @@ def _aalrt_run(ds, dv):
 
 def _one_pass():
     import aalrt
-    from aalrt.driving import _graph
+    from aalrt.driving.graph import _graph
 
     veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
     t0 = time.perf_counter()
@@ -94,7 +94,7 @@ def _one_pass():
 def _market_ridge():
     import aalrt
     from aalrt.driving import optimal_run
-    from aalrt.vehicle import data_dir
+    from aalrt.io.vehicle import data_dir
 
     line = aalrt.Line.from_file(data_dir() / "lines" / "example_ttobench.json")
     seg, veh = line.segment("Market", "Ridge"), aalrt.Vehicle.aalrt()
@@ -110,7 +110,7 @@ def _tto_segment(track_file, a, b, name):
     import math
 
     from aalrt.io import read_track
-    from aalrt.line import Profile, Segment
+    from aalrt.io.line import Profile, Segment
 
     prof = Profile.from_track(read_track(track_file), a, b)
     low = prof.min_speed_limit()
@@ -235,7 +235,7 @@ def _run_once(fn, args, limit, kernel):
 
 
 def main(quick=False, nlp=False, limit=600.0, grid=(20.0, 0.25), kernel=None, repeat=1):
-    from aalrt import _dp_kernel
+    from aalrt.driving import kernel as _dp_kernel
 
     RESULTS.mkdir(exist_ok=True)
     rows = []

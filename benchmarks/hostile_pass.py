@@ -5,7 +5,7 @@ Regenerates the cases of issue 19 parts 4-6 and the bad inputs of ``tests/test_b
 systematically: every vehicle-YAML key (nested ones included) x {missing, negative, zero,
 string, huge}; every line-CSV column x bad values; every TTOBench train field x the same
 five; TTOBench tracks and journeys; timetable CSVs; the supply and optimal-driving settings
-of part 5; the batch's command line (``aalrt.batch.main`` with ``run_batch`` replaced by a
+of part 5; the batch's command line (``aalrt.workbook.batch.main`` with ``run_batch`` replaced by a
 stub, so nothing is executed) and ``run_batch``'s arguments (its job runner replaced by a
 stub). The kill / Ctrl-C / concurrency cases of parts 1-3 need processes and are not run
 here: ``tests/test_batch_robust.py`` and ``tests/test_batch.py`` hold them.
@@ -59,7 +59,7 @@ import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
 import aalrt  # noqa: E402
-from aalrt import batch  # noqa: E402
+from aalrt.workbook import batch  # noqa: E402
 
 TESTS = ROOT / "tests" / "data"
 DATA = ROOT / "data"
@@ -696,7 +696,7 @@ def _run_batch(runs, out_dir=None, **kw):
 
 # ------------------------------------------------------------------ solver options
 def _solver_cases():
-    from aalrt import optimise
+    from aalrt.braking import bees as optimise
     veh = aalrt.Vehicle.aalrt()
     p = aalrt.BrakingProblem(veh, 0.0, n_steps=20)
     seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
@@ -733,11 +733,11 @@ def _solver_cases():
     case(S, "penalty_J_per_m=-1", lambda: optimise.solve_bees(
         p, mode="joint", penalty_J_per_m=-1.0, max_iter=2), ("penalty_J_per_m",), source=src)
     for v in (True, 10.5, 0):
-        case(S, f"solve_run n_steps={v!r}", lambda v=v: aalrt.tables.solve_run(
+        case(S, f"solve_run n_steps={v!r}", lambda v=v: aalrt.analysis.tables.solve_run(
             veh, seg, ["cbr"], n_steps=v), ("n_steps",), source=src)
     for kw in (dict(seeds=0), dict(methods=["cbr", "pso"]), dict(methods=[]),
                dict(dp_levels=1)):
-        case(S, f"solve_run {kw}", lambda kw=kw: aalrt.tables.solve_run(veh, seg, **{
+        case(S, f"solve_run {kw}", lambda kw=kw: aalrt.analysis.tables.solve_run(veh, seg, **{
             "methods": ["cbr"], **kw}), tuple(kw), source=src)
     for kw, names in ((dict(gradient_deg=45.0), ("gradient_deg",)),
                       (dict(gradient_deg=float("nan")), ("gradient_deg",)),
@@ -758,7 +758,7 @@ def _solver_cases():
             warnings.warn("; ".join(r.violations[:2]), stacklevel=2)
     case(S, "CBR beyond a train's brakes (result.violations)", cbr_beyond, ("brakes",),
          source="friction cap")
-    from aalrt.run import simulate_run
+    from aalrt.driving.run import simulate_run
     case(S, "simulate_run: a run too short for the vehicle", lambda: simulate_run(
         dataclasses.replace(veh, accel_limit=0.002), dataclasses.replace(seg, length_m=50.0)),
          ("50 m", "too short"), source="issue 19 part 6 (scipy f(a) and f(b))")

@@ -5,7 +5,7 @@ Writes ``results/bench_optimisers.csv`` and ``results/bench_optimisers_convergen
 * Sequential mode (the thesis's formulation), Table 1.1 settings: aalrt IABC and ABC, one
   seed each, against DP (N = 100, 401 levels).
 * Joint mode (all 100 step distances in one vector, the objective of
-  :func:`aalrt.optimise.joint_objective`) at one equal budget of ``BUDGET`` evaluations:
+  :func:`aalrt.braking.bees.joint_objective`) at one equal budget of ``BUDGET`` evaluations:
   aalrt IABC and ABC, ``scipy.optimize.differential_evolution`` and, when installed
   (``pip install -e .[bench]``), mealpy's ``OriginalABC`` and NiaPy's ABC.
 
@@ -27,7 +27,7 @@ import pandas as pd  # noqa: E402
 from scipy.optimize import differential_evolution  # noqa: E402
 
 import aalrt  # noqa: E402
-from aalrt.optimise import abc, iabc, joint_objective, joint_profile  # noqa: E402
+from aalrt.braking.bees import abc, iabc, joint_objective, joint_profile  # noqa: E402
 
 BUDGET = 20_000
 SEED = 0

@@ -55,11 +55,11 @@ Checked against the code. ``dp``: :func:`aalrt.optimal_run` (and ``optimal_runs`
 ``minimum_running_time``, ``optimal_front``, and the off-grid :func:`aalrt.driving.flat_out`);
 ``nlp``: the check :func:`aalrt.driving.optimal_run_nlp`; ``brk``: the braking solvers
 (:class:`aalrt.BrakingProblem` / :func:`aalrt.solve`, on the braking zone of
-:func:`aalrt.braking.braking_zone`); ``sim``: :func:`aalrt.run.simulate_run` (its approach,
+:func:`aalrt.braking.braking_zone`); ``sim``: :func:`aalrt.driving.run.simulate_run` (its approach,
 then ``brk`` for the final braking). Every field not listed is validated and ignored.
 
 Track (through :meth:`aalrt.Line.from_ttobench`; one :class:`aalrt.Segment` per pair of
-neighbouring stops, with its :class:`aalrt.line.Profile`):
+neighbouring stops, with its :class:`aalrt.io.line.Profile`):
 
 =====================  =================================================================
 field                  read by
@@ -132,14 +132,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._validation import MAX_GRADIENT_DEG, decode_text
-from ..resistance import ROECKL_MIN_RADIUS_M
+from .._validation import MAX_GRADIENT_DEG, ROECKL_MIN_RADIUS_M, decode_text
 
 MIN_RADIUS_M = ROECKL_MIN_RADIUS_M["standard"]
 MAX_SPEED_LIMIT = 600 / 3.6
 """Highest speed limit a track may give (the vehicle files' line-speed range). [m/s]"""
 """Smallest curve radius a track may have: where the curve resistance aalrt uses (Roeckl's
-eq. 2.18, standard gauge) becomes infinite (:data:`aalrt.resistance.ROECKL_MIN_RADIUS_M`). [m]"""
+eq. 2.18, standard gauge) becomes infinite (:data:`aalrt.physics.resistance.ROECKL_MIN_RADIUS_M`). [m]"""
 
 KMH = 1 / 3.6
 MAX_SLOPE_PERMIL = 1000 * math.tan(math.radians(MAX_GRADIENT_DEG))  # 176.33 permil

@@ -26,7 +26,7 @@ Modules, in the order data flows:
     the load flow fed back, :func:`~aalrt.supply.answer.receptivity_fixed_point`) and the
     day's energy per lever and headway over the offsets
     (:func:`~aalrt.supply.answer.answer_table`).
-:mod:`~aalrt.supply.plots`
+:mod:`~aalrt.plots.supply`
     the figures of notebook ``10_line_receptivity``.
 
 Quick start::

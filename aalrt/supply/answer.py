@@ -50,10 +50,10 @@ import functools
 import numpy as np
 import pandas as pd
 
-from ..driving import optimal_front, optimal_runs
-from ..line import Line
-from ..run import simulate_run
-from ..vehicle import Vehicle
+from ..driving.run import simulate_run
+from ..driving.search import optimal_front, optimal_runs
+from ..io.line import Line
+from ..io.vehicle import Vehicle
 from .loadflow import load_flow
 from .network import Network
 from .service import (

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..vehicle import data_dir
+from ..io.vehicle import data_dir
 
 EN50163_750V = {"U_min1": 500.0, "U_n": 750.0, "U_max1": 900.0}
 """EN 50163 permanent voltage limits for 750 V DC traction systems. [V]"""

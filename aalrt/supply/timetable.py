@@ -18,9 +18,9 @@ Three steps, each a thin holder or a plain function:
 
 Power at the pantograph is traction (the supply power of eq. 2.41, traction work / eta) plus
 the auxiliary load ``vehicle.aux_power_W``, minus the regenerated power P_el
-(:func:`aalrt.blending.regen_power`): positive while drawing, negative while offering
+(:func:`aalrt.physics.blending.regen_power`): positive while drawing, negative while offering
 regeneration to the line. The auxiliaries are thus served first from regeneration
-(:func:`aalrt.blending.split_regen`), as is the train's own traction within one step.
+(:func:`aalrt.physics.blending.split_regen`), as is the train's own traction within one step.
 Trains are counted from the departure of their first stop to the arrival at their last
 (layovers at the termini are not modelled).
 """
@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..line import Line
-from ..vehicle import Vehicle
+from ..io.line import Line
+from ..io.vehicle import Vehicle
 
 DIRECTIONS = ("forward", "reverse")
 
@@ -72,7 +72,7 @@ class RunTrace:
 
     @classmethod
     def from_profile(cls, label: str, profile: pd.DataFrame) -> RunTrace:
-        """From a :attr:`aalrt.run.RunResult.profile` (a row: power over the step ending at t)."""
+        """From a :attr:`aalrt.driving.run.RunResult.profile` (a row: power over the step ending at t)."""
         t = np.r_[0.0, profile["t"].to_numpy(float)]
         dt = np.diff(t)
         if np.any(dt < -1e-9):
@@ -146,7 +146,7 @@ class LineProfiles:
         ----------
         driving : str
             ``"cbr"``, ``"dp"`` or another method of :func:`aalrt.solve` (via
-            :func:`aalrt.run.simulate_run`: full traction, cruise, then the braking method),
+            :func:`aalrt.driving.run.simulate_run`: full traction, cruise, then the braking method),
             or ``"optimal"`` for optimal driving (``aalrt.optimal_run`` of
             :mod:`aalrt.driving`) in ``time_factor`` (default 1.05) times the CBR run's time,
             because the minimum-energy driving with no time target would crawl.
@@ -154,8 +154,8 @@ class LineProfiles:
             Passed to the run function (e.g. ``n_steps``; ``ds``, ``dv``, ``receptivity`` and
             ``time_factor`` for ``"optimal"``).
         """
-        from ..driving import optimal_run
-        from ..run import simulate_run
+        from ..driving.run import simulate_run
+        from ..driving.search import optimal_run
 
         line = line or Line.aalrt()
         segs = [s for s in line.runs() if not s.is_open_end]

@@ -1,6 +1,6 @@
 """What a person sees in JupyterLab: every notebook with sliders, in a real browser.
 
-For each committed notebook whose code uses sliders (``aalrt.widgets`` / ipywidgets), on a copy
+For each committed notebook whose code uses sliders (``aalrt.workbook.widgets`` / ipywidgets), on a copy
 in a temporary folder (the committed files are never saved over):
 
 1. open it in JupyterLab 4 (127.0.0.1, token) in headless Chromium (Debian's ``chromium``) on a
@@ -40,7 +40,7 @@ CHROMIUM = os.environ.get("AALRT_CHROMIUM", "/usr/bin/chromium")
 #: Bound on one slider move, from release to the new figure. [s] The issue measured 0.3-1.1 s
 #: in 01-03; the 07 load slider's first move to a new load re-solves 42 runs with CBR and the
 #: 101-level DP, measured at 14-18 s on an idle 2-core machine (2026-12-18, old and new code
-#: alike: `aalrt.tables.line_summary(..., methods=("cbr-ramp", "dp"), dp_levels=101)`), so
+#: alike: `aalrt.analysis.tables.line_summary(..., methods=("cbr-ramp", "dp"), dp_levels=101)`), so
 #: 45 s leaves room for a loaded CI machine while still catching a hung or broken callback.
 MOVE_BOUND_S = float(os.environ.get("AALRT_UI_MOVE_S", "45"))
 RUN_BOUND_S = float(os.environ.get("AALRT_UI_RUN_S", "900"))
@@ -218,7 +218,7 @@ def _check_notebook(page, lab, notebook) -> None:
     raw = page.locator(".jp-Notebook").text_content()
     assert "interactive(children=" not in raw, (
         f"{name}: the unexecuted notebook shows the raw widget repr; execute it with "
-        "aalrt.widgets.explore (python -m aalrt.notebooks) so the cell keeps a figure")
+        "aalrt.workbook.widgets.explore (python -m aalrt.workbook.notebooks) so the cell keeps a figure")
     # what the unexecuted explorer cell shows (its fallback figure and placeholder)
     last = page.locator(".jp-CodeCell", has_text="widgets.explore").last
     if last.count():

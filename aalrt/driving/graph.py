@@ -1,0 +1,942 @@
+"""The optimal-driving graph: distance stages on the track's breakpoints, a speed lattice, the
+edges between them costed on the track as it is (:class:`_Lattice`, :class:`_Graph`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..physics.blending import electric_brake_limit, regen_power
+from ..physics.resistance import (
+    grade_resistance,
+    running_resistance,
+    tunnel_resistance,
+)
+from ..physics.traction import tractive_effort
+from . import kernel as _dp_kernel
+from .edge import _TOL, N_SUB, V_LOW, _curve_force, _track, _uniform_step, edge_energy
+from .result import _steps_frame
+from .track import split_on_track, track_pieces
+
+
+# ----------------------------------------------------------------- the DP
+def _spans(max_span, dense):
+    """Edge lengths in distance steps: every k up to ``dense``, then about 20 % apart."""
+    ks = list(range(2, min(dense, max_span) + 1))
+    k = float(max(dense, 2))
+    while k < max_span:
+        k *= 1.2 if dense > 4 else 1.4
+        ks.append(min(int(round(k)), max_span))
+    return sorted(set(ks))
+
+
+MERGE_STEPS = 8
+"""A run of consecutive track pieces each shorter than this many distance steps (a profile
+sampled every metre or so: a smooth hill, a vertical curve) is one section of the DP's grid,
+of at least this length, rather than a section per piece (where no edge could span more than
+one piece and the train could neither coast nor keep its speed on a coarse speed grid:
+issue 18's 305 s minimum on a 103 s hill). The DP costs such a section on its pieces' mean
+track force (full traction planned on the largest, the electric brake on the smallest, so
+the path stays within the limits on every piece); the result's energies are its path
+re-costed exactly on the pieces (:meth:`_Graph.evaluate`), the DP's own sum is
+``options["dp_net_energy_J"]``. [-]"""
+
+
+def _merge_short(bps, min_len, hard):
+    """Section bounds with runs of pieces shorter than ``min_len`` joined into sections of at
+    least ``min_len`` (never across a bound in ``hard``: the speed limits); a lone short
+    piece stays a section of its own (exact). Returns (bounds, merged flag per section)."""
+    lens = np.diff(bps)
+    out, merged = [float(bps[0])], []
+    acc = 0  # pieces in the open group of short pieces
+    bps_start = out[0]  # where the open group starts
+    for q, ln in enumerate(lens.tolist()):
+        b = float(bps[q + 1])
+        start_hard = any(abs(out[-1] - h) < 1e-9 for h in hard)
+        if ln < min_len and acc and out[-1] - bps_start < min_len and not start_hard:
+            out[-1] = b  # extend the open group
+            acc += 1
+            merged[-1] = True
+            continue
+        if ln < min_len:
+            bps_start = out[-1]
+            acc = 1
+        else:
+            acc = 0
+        out.append(b)
+        merged.append(False)
+    return np.asarray(out), np.asarray(merged, dtype=bool)
+
+
+class _Graph:
+    """Distance x speed grid, edge set and cost tables of one run (internal)."""
+
+    def __init__(self, vehicle, segment, ds, dv, receptivity, max_span, dv_fine=None,
+                 v_start=0.0, v_end=0.0):
+        L = float(segment.length_m)
+        self.dv_fine = dv_fine  # the costing lattice's step (None: DV_FINE)
+        self.vehicle, self.segment, self.receptivity = vehicle, segment, receptivity
+        # the distance grid: uniform within each section of constant track (gradient,
+        # curvature piece, tunnel, speed limit), with a node on every breakpoint, so that
+        # no edge crosses a change of the track and each is costed exactly
+        tp = self.track = track_pieces(segment, vehicle)
+        prof = getattr(segment, "profile", None)
+        bps = np.r_[tp.start, L]
+        if prof is not None:
+            bps = np.r_[bps, prof.speed_limit[:, 0]]
+        bps = np.unique(np.clip(bps, 0.0, L))
+        bps = bps[np.r_[True, np.diff(bps) > 1e-6]]
+        bps[-1] = L
+        if len(bps) < 2:
+            bps = np.array([0.0, L])
+        hard = {0.0, L}
+        if prof is not None:
+            hard |= {float(x) for x in np.clip(prof.speed_limit[:, 0], 0.0, L)}
+        bps, self.merged = _merge_short(bps, MERGE_STEPS * ds, hard)
+        n_cells = np.maximum(np.ceil(np.diff(bps) / ds - 1e-9), 1).astype(np.int64)
+        nodes = [np.array([0.0])]
+        for a_, b_, n_ in zip(bps[:-1], bps[1:], n_cells, strict=True):
+            nodes.append(np.linspace(a_, b_, n_ + 1)[1:])
+        self.s = np.concatenate(nodes)
+        self.N = N = len(self.s) - 1
+        self.ds = L / N  # the mean step (the grid's nominal resolution)
+        self.section = np.repeat(np.arange(len(n_cells)), n_cells)  # of each stage
+        ends = np.cumsum(n_cells)
+        self.remaining = ends[self.section] - np.arange(N)  # cells to the section's end
+        self.section_ds = np.diff(bps) / n_cells
+        mid = 0.5 * (self.s[:-1] + self.s[1:])
+        grad_mid, lim_mid, rad_mid = _track(segment, mid)
+        _, lim_node, _ = _track(segment, self.s)
+        lim_step = np.minimum(lim_mid, np.inf)
+        # a node's speed limit: the lowest of its own and its two neighbouring steps'
+        lim = lim_node.copy()
+        lim[:-1] = np.minimum(lim[:-1], lim_step)
+        lim[1:] = np.minimum(lim[1:], lim_step)
+        self.v_top = min(vehicle.line_speed, float(np.max(lim)))
+        n_dv = max(int(round(self.v_top / dv)), 1)  # the top speed on the grid exactly
+        self.dv = dv = self.v_top / n_dv
+        self.J = J = n_dv + 1
+        self.v = np.arange(J) * dv
+        self.node_ok = self.v[None, :] <= lim[:, None] + 1e-9  # (N+1, J)
+        # the boundary speeds: the grid speeds nearest v_start and v_end (0: standstill)
+        self.j_start, self.j_end = (min(int(round(x / dv)), J - 1) for x in (v_start, v_end))
+        self.node_ok[0, :] = np.arange(J) == self.j_start
+        self.node_ok[N, :] = self.node_ok[N] & (np.arange(J) == self.j_end)
+        m = vehicle.effective_mass_kg
+        track_force = grade_resistance(grad_mid, vehicle) + _curve_force(rad_mid, vehicle)
+        self.grad_mid, self.track_force_mid = grad_mid, np.asarray(track_force, dtype=float)
+
+        # ---- edge set per speed level j: (k steps, d speed steps)
+        g_max = float(np.max(np.abs(self.track_force_mid))) / m
+        a_up = max(vehicle.accel_limit, g_max) * 1.05 + 1e-9
+        a_dn = (max(vehicle.decel_limit, g_max + float(running_resistance(self.v_top, vehicle))
+                    / m) * 1.05 + 1e-9)
+        tf_min, tf_max = float(np.min(self.track_force_mid)), float(np.max(self.track_force_mid))
+        g_fav = float(grad_mid[int(np.argmin(self.track_force_mid))])
+        g_brk = float(grad_mid[int(np.argmax(self.track_force_mid))])
+        tf_set = sorted({tf_min, tf_max, float(np.mean(self.track_force_mid))})
+        jj = np.arange(J)
+        extra = [[] for _ in range(J)]  # (k, d) per level from the curves below
+
+        def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
+            k = np.ceil(dist / self.ds - 1e-9)
+            sel = np.isfinite(k) & (k > 1) & (k <= max_span)  # k = 1: edges (a)
+            for j_, k_ in zip(j_idx[sel].tolist(), k[sel].astype(int).tolist(), strict=True):
+                extra[j_].append((k_, d_))
+
+        # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
+        # speed steps per span where the coast is fast, on descents)
+        for d_ in (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32, 40, -1, -2, -3, -4, -6):
+            j_idx = jj[(jj + d_ >= 0) & (jj + d_ < J)]
+            va_, vb_ = self.v[j_idx], self.v[j_idx + d_]
+            r_b = running_resistance(0.5 * (va_ + vb_), vehicle)
+            for tf_ in tf_set:
+                a_c = -(r_b + tf_) / m
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    k_x = np.where(a_c * d_ > 0, (vb_**2 - va_**2) / (2 * a_c), np.inf)
+                add(j_idx, k_x, d_)
+                add(j_idx, k_x - self.ds, d_)  # the floor: k_x rounded down
+        # (c) the limit curves over d speed steps (a geometric set of d): full traction, the
+        # deceleration limit, the electric brake's limit (the lattice's curves, _Lattice):
+        # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
+        # (the curves' distances from the costing lattice, as the tables cost them)
+        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
+        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
+                   for tf_ in {tf_min, tf_max}}
+        mv = lat_fav.mv
+
+        def curve_dist(cv, p_a, p_b, bad="B"):  # inf where the curve cannot make the change
+            lo_, hi_ = np.minimum(p_a, p_b), np.maximum(p_a, p_b)
+            return np.where(cv[bad][hi_] == cv[bad][lo_], cv["D"][hi_] - cv["D"][lo_], np.inf)
+
+        for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
+            j_idx = jj[jj + d_ < J]
+            if j_idx.size:
+                add(j_idx, curve_dist(lat_fav.trac, j_idx * mv, (j_idx + d_) * mv), d_)
+                if lat_fav.el is not None and tf_min < 0:  # gaining speed under the brake
+                    add(j_idx, curve_dist(lat_fav.el, j_idx * mv, (j_idx + d_) * mv,
+                                          "bad_up"), d_)
+            j_idx = jj[jj - d_ >= 0]
+            if j_idx.size:
+                va_, vb_ = self.v[j_idx], self.v[j_idx - d_]
+                add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
+                for lb in lat_brk.values():
+                    if lb.el is not None:
+                        add(j_idx, curve_dist(lb.el, j_idx * mv, (j_idx - d_) * mv,
+                                              "bad_dn"), -d_)
+
+        slow = _spans(max_span, 12)
+        ds_reach = float(np.max(self.section_ds))
+        edges = []
+        for j in range(J):
+            va = self.v[j]
+            # (a) every speed step within reach over one distance step
+            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * ds_reach) / dv)), J - 1) - j
+            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * ds_reach, 0.0)) / dv))
+            row = [(1, d) for d in range(-max(lo, 0), max(hi, 0) + 1)]
+            for k in slow:  # (d) one speed step over k distance steps: the slow rates
+                row += [(k, d) for d in (1, -1) if 0 <= j + d < J]
+                if k in (3, 5):
+                    row += [(k, d) for d in (2, -2) if 0 <= j + d < J]
+            row += extra[j]
+            row = list(dict.fromkeys(row))
+            edges.append(row)
+        # speed levels in blocks, each with the edge table padded to its own widest row (one
+        # block on small grids, where numpy's per-call overhead outweighs the padding)
+        counts = np.array([len(r) for r in edges])
+        self.blocks, start = [], 0
+        for j in range(1, J + 1):
+            if j == J or (J > 150 and counts[j] < 0.8 * counts[start:j].max()):
+                self.blocks.append((start, j))
+                start = j
+        self.E = E = int(counts.max())
+        K = np.ones((J, E), dtype=np.int64)
+        D = np.zeros((J, E), dtype=np.int64)
+        valid = np.zeros((J, E), dtype=bool)
+        for j, row in enumerate(edges):
+            arr = np.asarray(row, dtype=np.int64)
+            K[j, :len(row)], D[j, :len(row)], valid[j, :len(row)] = arr[:, 0], arr[:, 1], True
+        self.K, self.D, self.valid = K, D, valid
+        self.counts = counts.astype(np.int64)  # edges of each speed level (the first ones)
+        self.widths = [int(counts[a:b].max()) for a, b in self.blocks]
+        self.kmax = int(K.max())
+        self.offset = K * J + np.arange(J)[:, None] + D  # flat index step in the value array
+
+        # ---- cost tables: one per distinct section (its step, track and none crossing it)
+        sel = np.flatnonzero(valid)
+        keys, self.tables, self.table_track = {}, [], []
+        lattices, geom = {}, None
+        ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
+        jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
+        sec_row = np.empty(len(n_cells), dtype=np.int64)
+        for q in range(len(n_cells)):
+            if self.merged[q]:  # a run of short pieces: the costing lattice of its mix
+                lo_ = int(tp.index(bps[q] + 1e-9))
+                hi_ = int(tp.index(bps[q + 1] - 1e-9))
+                sl = slice(lo_, hi_ + 1)
+                wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
+                f_ = tp.force[sl]
+                g_ = tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))]
+                tkey = (round(float(np.average(f_, weights=wt)), 6), round(float(g_), 9),
+                        float(np.average(tp.tunnel[sl], weights=wt)),
+                        round(float(f_.max()), 6), round(float(f_.min()), 6))
+            else:
+                p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
+                tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
+                        float(tp.tunnel[p0]))
+            key = (round(float(self.section_ds[q]), 9),) + tkey
+            if key not in keys:
+                keys[key] = len(self.tables)
+                if tkey not in lattices:
+                    lattices[tkey] = _Lattice(vehicle, dv, J, tkey[1], tkey[0], tkey[2],
+                                              receptivity, *tkey[3:], dv_fine=dv_fine)
+                lat = lattices[tkey]
+                self.table_track.append((lat, float(self.section_ds[q])))
+                d = (K * self.section_ds[q]).ravel()[sel]
+                if geom is None:  # (the compiled tables make their sub-steps themselves)
+                    geom = {} if lat.compiled else lat.geometry(ja * lat.mv, jb * lat.mv)
+                parts = lat.tables(ja, jb, d, geom=geom)
+                table = []
+                for c_, t_ in parts:
+                    cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
+                    cf[sel], tf_full[sel] = c_, t_
+                    table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
+                self.tables.append(table)
+            sec_row[q] = keys[key]
+        self.row_of_stage = sec_row[self.section]
+        # edges that would leave their section (near its end): masked in every pass
+        self.cut = {}  # remaining cells r < kmax -> per block, K > r
+        for r_ in np.unique(self.remaining[self.remaining < self.kmax]).tolist():
+            self.cut[r_] = [np.ascontiguousarray(K[a_:b_, :w] > r_)
+                            for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
+        self.kept = None  # the tables of a pass solved with keep=True (deviations)
+
+    def solve(self, lam, w_energy=1.0, keep=False):
+        """One backward DP pass minimising w_energy * cost + lam * time.
+
+        Returns (path as list of (i, j, k, d, mode), objective). ``keep``: store the value
+        function, the policy and the policy's time-to-go for :meth:`deviations`."""
+        N, J = self.N, self.J
+        V = np.full((N + 1 + self.kmax) * J, np.inf)
+        V[N * J + self.j_end] = 0.0
+        W, fast = [], []
+        for table in self.tables:  # the best realisation of each edge at this multiplier
+            ws = np.stack([w_energy * c + lam * t if lam else w_energy * c for c, t in table])
+            f = np.argmin(ws, axis=0)
+            W.append(np.take_along_axis(ws, f[None], 0)[0])
+            fast.append(f)
+        choice = np.zeros((N, J), dtype=np.int32)
+        rows = self.row_of_stage
+        ok = self.node_ok
+        masked = ~ok.all(axis=1)
+        if _dp_kernel.enabled():  # the same pass compiled (aalrt.driving.kernel), bit for bit
+            Wst = np.ascontiguousarray(np.stack(W))
+            if getattr(self, "offset32", None) is None:  # narrower copies: less memory
+                self.offset32, self.K32 = self.offset.astype(np.int32), self.K.astype(np.int32)
+            _dp_kernel.backward(V, Wst, self.offset32, self.counts, self.K32, rows,
+                                self.remaining, self.kmax, ok, masked, N, J, choice)
+            return self._finish(V, choice, fast, keep, lam, Wst)
+        blocks = []  # (a, b, offsets, cost tables) per block of speed levels
+        for (a, b), w in zip(self.blocks, self.widths, strict=True):
+            blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
+                           [np.ascontiguousarray(t[a:b, :w]) for t in W],
+                           np.arange(b - a) * w))
+        rem, cut = self.remaining, self.cut
+        for i in range(N - 1, -1, -1):
+            base = i * J
+            masks = cut.get(int(rem[i]))
+            for q, (a, b, off, Wb, flat) in enumerate(blocks):
+                cand = Wb[rows[i]] + V[base + off]
+                if masks is not None:
+                    cand[masks[q]] = np.inf
+                arg = cand.argmin(axis=1)
+                V[base + a:base + b] = cand.ravel()[flat + arg]
+                choice[i, a:b] = arg
+            if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
+                V[base:base + J][~ok[i]] = np.inf
+        return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None)
+
+    def _finish(self, V, choice, fast, keep, lam, Wst):
+        """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``) and the
+        path from the start node."""
+        N, J, rows = self.N, self.J, self.row_of_stage
+        obj = V[self.j_start]
+        if not np.isfinite(obj):
+            raise ValueError(
+                f"no feasible trajectory for run {self.segment.label} on the grid "
+                f"ds={self.ds:.3g} m, dv={self.dv:.3g} m/s: the grid is too coarse to "
+                f"represent the run (or the vehicle cannot drive it)")
+        if keep:
+            tt = [np.take_along_axis(np.stack([t for _c, t in table]), f[None], 0)[0]
+                  for table, f in zip(self.tables, fast, strict=True)]
+            # time-to-go under the policy, stage by stage
+            tpol = np.full_like(V, np.inf)
+            tpol[N * J + self.j_end] = 0.0
+            Tst = np.stack(tt)
+            if _dp_kernel.enabled():
+                _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J)
+            else:
+                jj = np.arange(J)
+                for i in range(N - 1, -1, -1):
+                    e = choice[i]
+                    nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
+                    tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
+            self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=Wst,
+                             T=Tst, tpol=tpol)
+        path, i, j = [], 0, self.j_start
+        while i < N:
+            e = int(choice[i, j])
+            k, d = int(self.K[j, e]), int(self.D[j, e])
+            path.append((i, j, k, d, int(fast[rows[i]][j, e])))
+            i, j = i + k, j + d
+        return path, float(obj)
+
+    def _edge_index(self, path):
+        """Edge indices (i, j, e) of a path of (i, j, k, d, mode)."""
+        if not path:
+            return []
+        p = np.asarray([x[:4] for x in path], dtype=np.int64)
+        jn = p[:, 1]
+        match = self.valid[jn] & (self.K[jn] == p[:, 2:3]) & (self.D[jn] == p[:, 3:4])
+        if not match.any(axis=1).all():
+            raise ValueError("a path edge is not in the graph's edge set")
+        e = np.argmax(match, axis=1)  # the first matching edge
+        return list(zip(p[:, 0].tolist(), jn.tolist(), e.tolist(), strict=True))
+
+    def deviations(self, T, bases, rounds=4):
+        """Paths of running time <= T near the kept pass's optimum (:meth:`solve` with
+        ``keep``): from each base path, every single deviation -- the base up to one of its
+        nodes, any other edge there, then the kept policy to the end -- is costed from the
+        value function and the policy's time-to-go; the cheapest with time <= T becomes the
+        next base (``rounds`` times). Returns (path, cost) of the cheapest found, or None.
+        """
+        kp = self.kept
+        lam, V, tpol, choice = kp["lam"], kp["V"], kp["tpol"], kp["choice"]
+        Wst, Tst, rows, J, N = kp["W"], kp["T"], self.row_of_stage, self.J, self.N
+        best = None
+        for base in bases:
+            base = self._edge_index(base)
+            for _ in range(rounds):
+                In = np.array([b[0] for b in base])
+                Jn = np.array([b[1] for b in base])
+                E0 = np.array([b[2] for b in base])
+                r = rows[In]
+                w_b, t_b = Wst[r, Jn, E0], Tst[r, Jn, E0]
+                F = np.r_[0.0, np.cumsum(w_b)][:-1]
+                tp = np.r_[0.0, np.cumsum(t_b)][:-1]
+                Kn, Dn = self.K[Jn], self.D[Jn]
+                nxt = np.minimum((In[:, None] + Kn) * J + Jn[:, None] + Dn, V.size - 1)
+                lag = F[:, None] + Wst[r, Jn, :] + V[nxt]
+                tim = tp[:, None] + Tst[r, Jn, :] + tpol[nxt]
+                ok = (self.valid[Jn] & np.isfinite(lag) & np.isfinite(tim) & (tim <= T - 1e-7)
+                      & (Kn <= self.remaining[In][:, None]))
+                if not ok.any():
+                    break
+                cost = np.full(lag.shape, np.inf)
+                cost[ok] = lag[ok] - lam * tim[ok]
+                n, e = np.unravel_index(int(np.argmin(cost)), cost.shape)
+                c_new = float(cost[n, e])
+                if best is not None and c_new >= best[1] - 1e-9 * max(abs(best[1]), 1.0):
+                    break
+                i, j = int(In[n]) + int(Kn[n, e]), int(Jn[n]) + int(Dn[n, e])
+                base = base[:n] + [(int(In[n]), int(Jn[n]), int(e))]
+                while i < N:
+                    ee = int(choice[i, j])
+                    base.append((i, j, ee))
+                    i, j = i + int(self.K[j, ee]), j + int(self.D[j, ee])
+                best = (base, c_new)
+        if best is None:
+            return None
+        path = [(i, j, int(self.K[j, e]), int(self.D[j, e]), int(kp["fast"][rows[i]][j, e]))
+                for i, j, e in best[0]]
+        return path, best[1]
+
+    def evaluate(self, path):
+        """Energies and regimes of a path, piece by piece along the track (the same costing
+        as the tables: :meth:`_Lattice.rows`; rows in merged sections re-costed on the
+        pieces as they are, :func:`_exact_rows`)."""
+        sa, sb, va, vb, parts, approx, elen = [], [], [], [], [], [], []
+        # the constant-acceleration edges costed in one batch per lattice (numpy's per-call
+        # overhead; each edge's numbers are the same as costed alone)
+        batch = {}
+        for n, (i, j, k, d, mode) in enumerate(path):
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            if mode == 0 or d == 0:
+                batch.setdefault(id(lat), (lat, []))[1].append((n, j, j + d, k * ds_sec))
+        pre = {}
+        for lat, items in batch.values():
+            idx, ja, jb, L = (np.array(x) for x in zip(*items, strict=True))
+            e = lat.mode0(ja * lat.mv, jb * lat.mv, L.astype(float), full=True)
+            for q, n in enumerate(idx.tolist()):
+                pre[n] = {key: float(v[q]) for key, v in e.items() if key != "ok"}
+        for n, (i, j, k, d, mode) in enumerate(path):
+            lat, ds_sec = self.table_track[self.row_of_stage[i]]
+            rows = lat.rows(j, j + d, k * ds_sec, mode, pre=pre.get(n))
+            s0 = float(self.s[i])
+            elen += [k * ds_sec] * len(rows)
+            for n, (a, b, u, x, e) in enumerate(rows):
+                sa.append(s0 + a)
+                sb.append(float(self.s[i + k]) if n == len(rows) - 1 else s0 + b)
+                va.append(u)
+                vb.append(x)
+                parts.append(e)
+                approx.append(lat.approx)
+        sa, sb, va, vb = (np.asarray(x, dtype=float) for x in (sa, sb, va, vb))
+        e = {key: np.array([p[key] for p in parts], dtype=float) for key in parts[0]}
+        approx = np.asarray(approx, dtype=bool)
+        if approx.any():  # rows in merged sections: re-costed on the pieces as they are
+            ex = _exact_rows(self.vehicle, self.track, sa[approx], sb[approx], va[approx],
+                             vb[approx], self.receptivity)
+            for key in e:
+                e[key][approx] = ex[key]
+        e["accel"] = (vb**2 - va**2) / (2 * (sb - sa))
+        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv,
+                               np.asarray(elen))
+
+    def totals(self, path):
+        """(time [s], cost [J]) of a path, summed from the edge tables (the numbers the DP
+        minimised; :meth:`evaluate` recomputes them piece by piece, equal to round-off)."""
+        t = c = 0.0
+        rows = self.row_of_stage
+        for (i, j, e), (*_, mode) in zip(self._edge_index(path), path, strict=True):
+            c_tab, t_tab = self.tables[rows[i]][mode]
+            c += float(c_tab[j, e])
+            t += float(t_tab[j, e])
+        return t, c
+
+
+REALISATIONS = ("constant rate", "limit rate", "electric limit")
+"""How an edge is driven (``mode`` 0, 1, 2): at constant acceleration; at the limit rate
+(full traction along the tractive-effort curve, then holding v_b; or holding v_a, then
+braking at the deceleration limit); braking along the electric brake's limit (holding v_a,
+then the electric brake at its power/adhesion limit down to v_b, no friction)."""
+
+
+def _resistance(vm, vehicle, tunnel):
+    """Running resistance plus the tunnel's extra at speeds vm (tunnel: 0..1). [N]"""
+    r = running_resistance(vm, vehicle)
+    if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
+        r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
+    return r
+
+
+DV_SUB = 1.0
+"""Largest speed change of one sub-step in the DP's costing (:func:`edge_energy`'s
+``dv_sub``): with it, edges agree with a 0.1 m integration of the same motion to < 0.01 %
+of the run's traction energy on the thesis's runs. [m/s]"""
+
+
+def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
+    """Energies of motions (v^2 linear in s from (sa, va) to (sb, vb)) on the track ``tp``
+    as it is: each cut at the track's breakpoints (:func:`split_on_track`), every part costed
+    by :func:`edge_energy` with its own track force, gradient and tunnel (sub-steps of at
+    most :data:`DV_SUB`, :data:`N_LOW` below :data:`V_LOW`), summed per motion; forces are
+    distance means. Costs the motion as given (``check=False``)."""
+    parent, pa, pb, xa, xb, ns, tf, gr, tn = split_on_track(tp, sa, sb, va, vb,
+                                                            np.full(sa.size, N_SUB))
+    out = {key: np.zeros(sa.size) for key in _ENERGY_KEYS + ("force", "electric_force",
+                                                              "friction_force")}
+    e = edge_energy(vehicle, xa, xb, pb - pa, gr, tf, receptivity, n_sub=N_SUB,
+                    tunnel_fraction=tn, check=False, dv_sub=DV_SUB)
+    for key in _ENERGY_KEYS:
+        np.add.at(out[key], parent, e[key])
+    for key in ("force", "electric_force", "friction_force"):
+        np.add.at(out[key], parent, e[key] * (pb - pa))
+        out[key] /= np.where(sb > sa, sb - sa, 1.0)
+    return out
+
+
+def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid, *,
+                 dv):
+    """(cost, time) of every edge under each realisation of :data:`REALISATIONS` on a
+    constant track (gradient, track force) (inf where infeasible or not ``valid``), costed on
+    the lattice of the speed grid of step ``dv`` (:class:`_Lattice`; the speeds must be on
+    that grid): a list of three (cost [J], time [s]) pairs."""
+    va, vb, d = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (va, vb, d))
+    va, vb, d = np.broadcast_arrays(va, vb, d)
+    valid = np.broadcast_to(np.asarray(valid, dtype=bool), va.shape)
+    ja, jb = np.rint(va / dv).astype(np.int64), np.rint(vb / dv).astype(np.int64)
+    if not (np.allclose(ja * dv, va, atol=1e-9) and np.allclose(jb * dv, vb, atol=1e-9)):
+        raise ValueError(f"speeds must lie on the grid of step dv={dv:g} m/s")
+    lat = _Lattice(vehicle, dv, int(max(ja.max(), jb.max())) + 2,
+                   float(np.mean(gradient_deg)), float(np.mean(track_force_N)), 0.0,
+                   receptivity)
+    sel = np.flatnonzero(valid)
+    out = []
+    for c_, t_ in lat.tables(ja[sel], jb[sel], d[sel]):
+        c, t = np.full(va.shape, np.inf), np.full(va.shape, np.inf)
+        c[sel], t[sel] = c_, t_
+        out.append((c, t))
+    return out
+
+
+# ----------------------------------------------------------- the costing lattice
+DV_FINE = 0.05
+"""Largest speed step of the costing lattice (:class:`_Lattice`): every edge is integrated in
+sub-steps bounded by lattice speeds, each with its forces, limits and power at the sub-step's
+mean speed. [m/s]"""
+
+
+DV_SUB_HIGH = 0.05
+"""Largest speed change of a constant-acceleration sub-step above :data:`V_LOW` in the
+lattice costing (below it every lattice interval is a sub-step). [m/s]"""
+
+
+_ENERGY_KEYS = ("dt", "traction_work", "running_work", "track_work", "electric_work",
+                "friction_work", "regen", "aux_served", "to_line", "used")
+
+
+class _Lattice:
+    """Costing of edges on one piece of constant track (gradient, track force, tunnel), in
+    sub-steps bounded by the speeds of a fine lattice (the speed grid's step ``dv`` cut into
+    ``mv`` equal parts of at most :data:`DV_FINE`).
+
+    The lattice fixes every sub-step's mean speed, so the running resistance, the tractive
+    effort and the electric brake's limit are looked up once per lattice speed; the limit
+    curves (full traction, braking at the deceleration limit, the electric brake at its
+    limit) are built from lattice pieces (one constant rate per piece, the lowest the limits
+    allow over the piece's ends and mean speed, so the curve is within the limits all along
+    it) and summed once, so that a curve from v_a to v_b costs a difference of two
+    cumulative sums. An edge at constant acceleration (realisation 0) is integrated over the
+    lattice intervals between its two speeds (a hold in one step).
+    """
+
+    def __init__(self, vehicle, dv, n_levels, gradient_deg, track_force_N, tunnel,
+                 receptivity, tf_max=None, tf_min=None, dv_fine=None):
+        self.vehicle, self.receptivity = vehicle, float(receptivity)
+        self.gradient, self.tf, self.tunnel = float(gradient_deg), float(track_force_N), float(
+            tunnel)
+        # a merged run of short pieces (:func:`_merge_short`): full traction planned on its
+        # largest track force, the electric brake on its smallest (within the limits on
+        # every piece), energies at the mean
+        self.approx = tf_max is not None
+        tf_t = self.tf if tf_max is None else float(tf_max)
+        tf_e = self.tf if tf_min is None else float(tf_min)
+        self.tf_t, self.tf_e = tf_t, tf_e
+        self.mv = mv = max(int(math.ceil(dv / (dv_fine or DV_FINE) - 1e-9)), 1)
+        self.h = dv / mv
+        P = (n_levels - 1) * mv
+        self.w = w = np.arange(P + 1) * self.h
+        # the top lattice speed exactly the top grid speed
+        w[-1] = (n_levels - 1) * dv
+        self.c = c = 0.5 * (w[:-1] + w[1:])
+        # the bounds of constant-acceleration sub-steps: every lattice speed below V_LOW,
+        # then every G-th (sub-steps of at most DV_SUB_HIGH), and the grid's speeds
+        G = max(int(math.floor(DV_SUB_HIGH / self.h + 1e-9)), 1)
+        p_low = int(math.ceil(V_LOW / self.h - 1e-9))
+        self.bounds = np.unique(np.r_[np.arange(min(p_low, P) + 1),
+                                      np.arange(p_low, P + 1, G), P]).astype(np.int64)
+        m = vehicle.effective_mass_kg
+        self.m = m
+
+        def look(x):
+            r = _resistance(x, vehicle, self.tunnel)
+            ft = np.asarray(tractive_effort(x, self.gradient, vehicle), dtype=float)
+            if vehicle.regen_model == "wang_rakha":
+                fe = np.full(x.shape, np.inf)
+            else:
+                fe = np.minimum(electric_brake_limit(x, self.gradient, vehicle),
+                                m * vehicle.decel_limit)
+            return (np.broadcast_to(np.asarray(r, dtype=float), x.shape).copy(),
+                    np.broadcast_to(ft, x.shape).copy(),
+                    np.broadcast_to(np.asarray(fe, dtype=float), x.shape).copy())
+
+        self.node = look(w)
+        self.mid = look(c)
+        # holds (a = 0) at every lattice speed, per metre
+        self.hold = self._step(w, w, np.ones(w.size), self.node)
+        if self.approx:  # feasible on the steepest and the most favourable piece too
+            self.hold["ok"] = self.hold["ok"] & self._limits_ok(w, w, np.ones(w.size),
+                                                                self.node)
+        # the limit curves, piece p between w[p] and w[p + 1]
+        dw2 = w[1:] ** 2 - w[:-1] ** 2
+        Rn, FTn, FEn = self.node
+        Rc, FTc, FEc = self.mid
+        spare = np.minimum(np.minimum(FTn[:-1] - Rn[:-1], FTn[1:] - Rn[1:]), FTc - Rc)
+        a_t = np.minimum(vehicle.accel_limit, (spare - tf_t) / m)
+        good = a_t > 0
+        d_t = np.where(good, dw2 / (2 * np.where(good, a_t, 1.0)), np.inf)
+        self.trac = self._curve(w[:-1], w[1:], d_t, ~good)
+        d_d = dw2 / (2 * vehicle.decel_limit)
+        self.dec = self._curve(w[1:], w[:-1], d_d, np.zeros(dw2.shape, dtype=bool))
+        if vehicle.regen_model != "wang_rakha":
+            hold_e = np.minimum(np.minimum(FEn[:-1] + Rn[:-1], FEn[1:] + Rn[1:]), FEc + Rc)
+            a_e = np.minimum(vehicle.decel_limit, (hold_e + tf_e) / m)
+            dn, upw = a_e > 0, a_e < 0
+            d_e = np.where(a_e != 0, dw2 / (2 * np.abs(np.where(a_e != 0, a_e, 1.0))), np.inf)
+            u_e, v_e = np.where(dn, w[1:], w[:-1]), np.where(dn, w[:-1], w[1:])
+            self.el = self._curve(u_e, v_e, d_e, a_e == 0)
+            bad = self.el["bad"]
+            self.el["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn)]
+            self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
+        else:
+            self.el = None
+
+    def _step(self, u, w, d, look, idx=None):
+        """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
+        positions ``idx`` of the lookup arrays, or the arrays as they are)."""
+        lk = look if idx is None else tuple(x[idx] for x in look)
+        return _uniform_step(self.vehicle, u, w, d, self.gradient, self.tf, self.receptivity,
+                             self.tunnel, True, lookups=lk)
+
+    def _limits_ok(self, u, w, d, look):
+        """Merged sections: the sub-steps feasible under the largest and the smallest track
+        force of the section's pieces (traction within the tractive effort, friction within
+        its limit on every piece)."""
+        veh, r_b, f_t, f_lim = self.vehicle, *look
+        d = np.asarray(d, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(d > 0, (w**2 - u**2) / (2 * np.where(d > 0, d, 1.0)), 0.0)
+        force = self.m * a + r_b + self.tf_t
+        ok = (np.maximum(force, 0.0) <= f_t * (1 + _TOL) + _TOL) & ~(
+            (force > 0) & (a > veh.accel_limit + _TOL))
+        if veh.friction_force_N is not None:
+            brake = np.maximum(-(self.m * a + r_b + self.tf_e), 0.0)
+            f_e = brake if veh.regen_model == "wang_rakha" else np.minimum(brake, f_lim)
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        return ok | (d <= 0)
+
+    def _curve(self, u, w, d, bad):
+        """Pieces of a limit curve (u -> w over d, lookups at the pieces' mean speeds):
+        energies per piece and their cumulative sums along the lattice."""
+        fin = np.isfinite(d)
+        e = self._step(u, w, np.where(fin, d, 0.0), self.mid)
+        bad = bad | ~fin | ~e["ok"]
+        if self.approx:
+            bad |= ~self._limits_ok(u, w, np.where(fin, d, 0.0), self.mid)
+        out = dict(piece=e, u=u, w=w, d=np.where(fin, d, np.inf), bad=bad)
+        cost = e["traction_work"] / self.vehicle.transfer_efficiency - e["used"]
+        for key, val in (("D", out["d"]), ("T", e["dt"]), ("C", cost)):
+            out[key] = np.r_[0.0, np.cumsum(np.where(bad, 0.0, val))]
+        out["B"] = np.r_[0, np.cumsum(bad)]
+        return out
+
+    # ------------------------------------------------------------ tables
+    def _mode0_substeps(self, pa, pb, L, geom=None):
+        """Sub-steps of constant-acceleration edges from lattice index pa to pb over L:
+        (edge index, first sub-step of each edge, u, w, length, lookups index, at-node flag,
+        lower and upper lattice bound); ``geom``: :meth:`geometry` of (pa, pb), reused."""
+        g = self.geometry(pa, pb) if geom is None or "parent" not in geom else geom
+        dd = np.where(g["hold"], L[g["parent"]], L[g["parent"]] * g["frac"])
+        return (g["parent"], g["first"], g["u"], g["x"], dd, g["idx"], g["at_node"], g["b0"],
+                g["b1"])
+
+    def geometry(self, pa, pb):
+        """The lattice sub-steps of constant-acceleration edges pa -> pb, independent of the
+        edges' lengths and of the track (shared by every table of a grid)."""
+        B = self.bounds
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        i_lo = np.searchsorted(B, lo, side="right")  # first bound strictly above lo
+        i_hi = np.searchsorted(B, hi, side="left")  # first bound at or above hi
+        n = np.maximum(i_hi - i_lo + 1, 1)
+        parent = np.repeat(np.arange(pa.size), n)
+        first = np.r_[0, np.cumsum(n)[:-1]]
+        q = np.arange(parent.size) - first[parent]
+        last = q == n[parent] - 1
+        b0 = np.where(q == 0, lo[parent], B[np.minimum(i_lo[parent] + q - 1, B.size - 1)])
+        b1 = np.where(last, hi[parent], B[np.minimum(i_lo[parent] + q, B.size - 1)])
+        w = self.w
+        down = (pb < pa)[parent]
+        u, x = np.where(down, w[b1], w[b0]), np.where(down, w[b0], w[b1])
+        va, vb = w[pa][parent], w[pb][parent]
+        den = vb**2 - va**2
+        hold = (pb == pa)[parent]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(hold, 1.0, (x**2 - u**2) / np.where(hold, 1.0, den))
+        # the sub-step's mean speed: a lattice node (an even number of intervals) or the
+        # mean of one lattice interval (odd)
+        span = b1 - b0
+        at_node = hold | (span % 2 == 0)
+        idx = np.where(at_node, (b0 + b1) // 2, (b0 + b1 - 1) // 2)
+        return dict(parent=parent, first=first, u=u, x=x, frac=frac, idx=idx, at_node=at_node,
+                    b0=b0, b1=b1, hold=hold, dv2=den)
+
+    def mode0(self, pa, pb, L, full=False, geom=None):
+        """Realisation 0 (constant acceleration) of edges pa -> pb (lattice indices) over
+        lengths L: (cost [J], time [s]) per edge, inf where infeasible; ``full``: the summed
+        energies (dict as :func:`edge_energy`) instead."""
+        if not full and self.compiled:
+            return self._mode0_compiled(pa, pb, L, geom)
+        parent, first, u, x, dd, idx, at_node, b0, b1 = self._mode0_substeps(pa, pb, L, geom)
+        mi = np.minimum(idx, self.c.size - 1)
+        look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
+                                                                            strict=True))
+        if not full:
+            return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
+        e = self._step(u, x, dd, look)
+        # traction within the tractive effort at both ends of each sub-step too (the power
+        # limit bends over a sub-step of DV_SUB_HIGH)
+        Rn, FTn = self.node[0], self.node[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(dd > 0, (x**2 - u**2) / (2 * np.where(dd > 0, dd, 1.0)), 0.0)
+        for b in (b0, b1):
+            f = self.m * a + Rn[b] + self.tf_t
+            e["ok"] &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0) | (dd <= 0)
+        if self.approx:
+            e["ok"] = e["ok"] & self._limits_ok(u, x, dd, look)
+        ok = np.logical_and.reduceat(e["ok"], first) if first.size else np.zeros(0, bool)
+        if full:
+            out = {k: np.add.reduceat(e[k], first) for k in _ENERGY_KEYS}
+            for k in ("force", "electric_force", "friction_force"):
+                out[k] = np.add.reduceat(e[k] * dd, first) / L
+            out["ok"] = ok
+            return out
+        cost = np.add.reduceat(e["traction_work"] / self.vehicle.transfer_efficiency - e["used"],
+                               first)
+        t = np.add.reduceat(e["dt"], first)
+        return np.where(ok, cost, np.inf), np.where(ok, t, np.inf)
+
+    @property
+    def compiled(self):
+        """Whether :meth:`mode0`'s tables are compiled (:mod:`aalrt.driving.kernel`: numba
+        present, and a regeneration model without ``exp``)."""
+        return _dp_kernel.enabled() and self.vehicle.regen_model in _dp_kernel.MODEL_CODES
+
+    def _mode0_compiled(self, pa, pb, L, geom=None):
+        """:meth:`_mode0_fast` compiled (:func:`aalrt.driving.kernel.mode0_table`, the same
+        operations in the same order; the sub-steps of :meth:`geometry` made in the loop)."""
+        veh, w, B = self.vehicle, self.w, self.bounds
+        key = ("kernel", pa.size)
+        if geom is not None and geom.get(key) is not None:
+            e_lo, i_lo, n = geom[key]
+        else:
+            e_lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+            i_lo = np.searchsorted(B, e_lo, side="right")
+            n = np.maximum(np.searchsorted(B, hi, side="left") - i_lo + 1, 1)
+            e_lo, i_lo, n = (np.ascontiguousarray(x, dtype=np.int64) for x in (e_lo, i_lo, n))
+            if geom is not None:  # shared by every table of the grid
+                geom[key] = (e_lo, i_lo, n)
+        L = np.ascontiguousarray(np.broadcast_to(np.asarray(L, dtype=float), pa.shape))
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)
+        cost, t = np.empty(pa.shape), np.empty(pa.shape)
+        fric = veh.friction_force_N
+        _dp_kernel.mode0_table(
+            np.ascontiguousarray(pa, dtype=np.int64), np.ascontiguousarray(pb, dtype=np.int64),
+            e_lo, i_lo, n, B.astype(np.int64), w, L, a_e, *self.node, *self.mid,
+            float(self.m), float(self.tf), float(self.tf_t), float(veh.accel_limit),
+            float(veh.decel_limit), fric is not None, float(fric or 0.0),
+            float(veh.transfer_efficiency), float(veh.aux_power_W), float(self.receptivity),
+            _dp_kernel.MODEL_CODES[veh.regen_model], float(veh.regen_chain_efficiency),
+            float(veh.regen_noload_loss_W), float(veh.regen_constant), False, self.approx,
+            float(self.tf_e), cost, t)
+        return cost, t
+
+    def _mode0_fast(self, parent, first, u, x, dd, look, b0, b1, pa, pb, L):
+        """:meth:`mode0`'s tables, the physics of :func:`_uniform_step` with only the cost,
+        the time and the feasibility computed."""
+        veh, m = self.vehicle, self.m
+        r_b, f_t, f_lim = look
+        w = self.w
+        a_e = (w[pb] ** 2 - w[pa] ** 2) / (2 * L)  # one acceleration per edge
+        a = a_e[parent]
+        vsum = u + x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt = np.where(vsum > 0, 2 * dd / np.where(vsum > 0, vsum, 1.0), np.inf)
+        force = m * a + r_b + self.tf
+        trac = np.maximum(force, 0.0)
+        brake = np.maximum(-force, 0.0)
+        ok = ((trac <= f_t * (1 + _TOL) + _TOL) & np.isfinite(dt)
+              & ~((force > 0) & (a > veh.accel_limit + _TOL)))
+        if veh.regen_model == "wang_rakha":
+            f_e = brake
+        else:
+            f_e = np.minimum(brake, f_lim)
+        if veh.friction_force_N is not None:
+            ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
+        Rn, FTn = self.node[0], self.node[1]
+        for b in (b0, b1):
+            f = m * a + Rn[b] + self.tf_t
+            ok &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0)
+        if self.approx:
+            ok &= self._limits_ok(u, x, dd, look)
+        vm = 0.5 * vsum
+        p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
+        aux = np.minimum(p_el, veh.aux_power_W)
+        used = aux + self.receptivity * (p_el - aux)
+        with np.errstate(invalid="ignore"):
+            cost = trac * dd / veh.transfer_efficiency - np.where(np.isfinite(dt), used * dt,
+                                                                  0.0)
+        ok = np.logical_and.reduceat(ok, first) & (-a_e <= veh.decel_limit + _TOL)
+        c = np.add.reduceat(cost, first)
+        t = np.add.reduceat(dt, first)
+        return np.where(ok, c, np.inf), np.where(ok, t, np.inf)
+
+    def _hold_cost(self, p, length):
+        """(cost, time, ok) of holding lattice speed p over length (zero length: free)."""
+        h = self.hold
+        cost = (h["traction_work"][p] / self.vehicle.transfer_efficiency - h["used"][p]) * length
+        t = np.where(length > 0, h["dt"][p] * length, 0.0)
+        ok = h["ok"][p] | (length <= 0)  # zero-length holds (_rest) need no feasibility
+        return np.where(length > 0, cost, 0.0), t, ok
+
+    @staticmethod
+    def _rest(L, dist):
+        """The hold's length L - dist (0 where under 1e-9 L, or where dist is inf)."""
+        r = L - np.where(np.isfinite(dist), dist, 0.0)
+        return np.where(r > 1e-9 * L, r, 0.0)
+
+    def limit_modes(self, pa, pb, L):
+        """Realisations 1 and 2 (:data:`REALISATIONS`) of edges pa -> pb over L: two (cost,
+        time) pairs, inf where infeasible (and where pa == pb)."""
+        up, dn = pb > pa, pb < pa
+        out = []
+        tol = L * (1 + 1e-12)
+        # 1: full traction up to v_b then hold; or hold v_a then the deceleration limit
+        tr, de = self.trac, self.dec
+        d_up = tr["D"][pb] - tr["D"][pa]
+        d_dn = de["D"][pa] - de["D"][pb]
+        ok_up = up & (tr["B"][pb] == tr["B"][pa]) & (d_up <= tol)
+        ok_dn = dn & (de["B"][pa] == de["B"][pb]) & (d_dn <= tol)
+        dist = np.where(up, d_up, d_dn)
+        hold_p = np.where(up, pb, pa)
+        hc, ht, hok = self._hold_cost(hold_p, self._rest(L, dist))
+        c = np.where(up, tr["C"][pb] - tr["C"][pa], de["C"][pa] - de["C"][pb]) + hc
+        t = np.where(up, tr["T"][pb] - tr["T"][pa], de["T"][pa] - de["T"][pb]) + ht
+        ok = (ok_up | ok_dn) & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        # 2: the electric brake at its limit (slowing: hold v_a first; gaining: hold v_b after)
+        el = self.el
+        if el is None:
+            out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
+            return out
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        d_e = el["D"][hi] - el["D"][lo]
+        ok_e = ((dn & (el["bad_dn"][hi] == el["bad_dn"][lo]))
+                | (up & (el["bad_up"][hi] == el["bad_up"][lo]))) & (d_e <= tol)
+        hc, ht, hok = self._hold_cost(np.where(up, pb, pa), self._rest(L, d_e))
+        c = el["C"][hi] - el["C"][lo] + hc
+        t = el["T"][hi] - el["T"][lo] + ht
+        ok = ok_e & hok
+        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        return out
+
+    def tables(self, ja, jb, L, geom=None):
+        """(cost, time) of edges between speed levels ja -> jb over L under the three
+        realisations; ``geom``: :meth:`geometry` of the edges, reused across tables."""
+        pa, pb = ja * self.mv, jb * self.mv
+        return [self.mode0(pa, pb, L, geom=geom)] + self.limit_modes(pa, pb, L)
+
+    # ---------------------------------------------------------- a path's rows
+    def rows(self, ja, jb, L, mode, pre=None):
+        """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
+        v_end, energies dict), each with v^2 linear in s, in order along the edge; ``pre``:
+        the energies of a constant-acceleration edge, costed already (:meth:`mode0`)."""
+        pa, pb = int(ja) * self.mv, int(jb) * self.mv
+        L = float(L)
+        w = self.w
+        rows = []
+
+        def hold(p, a, b):
+            if b - a > 1e-9 * L:
+                h = {k: np.asarray(v)[p] for k, v in self.hold.items()}
+                e = {k: h[k] * (b - a) for k in _ENERGY_KEYS}
+                e["dt"] = h["dt"] * (b - a)
+                for k in ("force", "electric_force", "friction_force"):
+                    e[k] = h[k]
+                rows.append((a, b, w[p], w[p], e))
+
+        def curve(cv, ps, a0):
+            pos = a0
+            for p in ps:
+                e = {k: np.asarray(v)[p] for k, v in cv["piece"].items()}
+                d = float(cv["d"][p])
+                e = {k: float(e[k]) for k in _ENERGY_KEYS + ("force", "electric_force",
+                                                            "friction_force")}
+                rows.append((pos, pos + d, float(cv["u"][p]), float(cv["w"][p]), e))
+                pos += d
+            return pos
+
+        if mode == 0 or pa == pb:
+            if pre is None:
+                e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
+                pre = {k: float(v[0]) for k, v in e.items() if k != "ok"}
+            rows.append((0.0, L, w[pa], w[pb], pre))
+        elif mode == 1 and pb > pa:
+            end = curve(self.trac, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        elif mode == 1:
+            r = float(self._rest(L, self.dec["D"][pa] - self.dec["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.dec, range(pa - 1, pb - 1, -1), r)
+        elif pb < pa:  # electric limit, slowing
+            r = float(self._rest(L, self.el["D"][pa] - self.el["D"][pb]))
+            hold(pa, 0.0, r)
+            curve(self.el, range(pa - 1, pb - 1, -1), r)
+        else:  # electric limit, gaining speed
+            end = curve(self.el, range(pa, pb), 0.0)
+            hold(pb, end, L)
+        # close the last row on the edge's end exactly
+        a, _b, u, x, e = rows[-1]
+        rows[-1] = (a, L, u, x, e)
+        return rows
+
+
+def _graph(vehicle, segment, receptivity, ds, dv, max_span, regen_model, v_start=0.0,
+           v_end=0.0):
+    if regen_model is not None and regen_model != vehicle.regen_model:
+        vehicle = dataclasses.replace(vehicle, regen_model=regen_model)
+    return _Graph(vehicle, segment, ds, dv, receptivity, max_span, v_start=v_start,
+                  v_end=v_end)

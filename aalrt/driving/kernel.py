@@ -1,0 +1,256 @@
+"""Optional compiled inner loops of the optimal-driving DP (:class:`aalrt.driving.graph._Graph`).
+
+The backward pass of :meth:`aalrt.driving.graph._Graph.solve` (and its policy's time-to-go) visits
+every edge of every node: in numpy that is a few array operations per distance stage, whose
+per-call overhead and temporaries dominate on long runs. Where numba is installed (the
+``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here. They do the
+same arithmetic in the same order -- one addition per edge, the first minimum on ties, as
+``numpy.argmin`` -- so the compiled and the numpy pass return the same value function and
+policy bit for bit (``tests/test_dp_kernel.py`` checks it where numba is present).
+
+The compiled path is used when numba imports and the environment variable ``AALRT_NUMBA`` is
+not ``"0"`` (``AALRT_NUMBA=0`` forces the pure-numpy path, which stays the tested default
+where numba is missing). The first call compiles (a few seconds; cached on disk after).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+
+AVAILABLE = importlib.util.find_spec("numba") is not None
+"""True where numba is installed (imported only when the compiled path is first used, so
+that ``import aalrt`` does not pay for it). [-]"""
+
+_JIT = {}  # the compiled kernels, made on first use; {"failed": exc} where numba is broken
+
+
+def _load():
+    """The compiled kernels (numba imported and the functions wrapped on first use), or
+    None where numba cannot be imported."""
+    if not _JIT:
+        try:
+            import numba
+        except Exception as exc:  # installed but broken: the numpy path
+            _JIT["failed"] = exc
+            return None
+        g = globals()
+        # the helpers the kernels call must be numba functions when the kernels compile
+        g["_pairwise"] = numba.njit(cache=True)(_pairwise_py)
+        g["_segment_sum"] = numba.njit(cache=True)(_segment_sum_py)
+        _JIT.update(backward=numba.njit(cache=True, nogil=True)(_backward),
+                    time_to_go=numba.njit(cache=True, nogil=True)(_time_to_go),
+                    mode0_table=numba.njit(cache=True, nogil=True)(_mode0_table))
+    return None if "failed" in _JIT else _JIT
+
+
+def enabled() -> bool:
+    """Whether the DP uses the compiled loops: numba importable and ``AALRT_NUMBA`` != "0"."""
+    return (AVAILABLE and os.environ.get("AALRT_NUMBA", "1").strip() != "0"
+            and _load() is not None)
+
+
+def backward(*args):
+    """:func:`_backward`, compiled."""
+    return _load()["backward"](*args)
+
+
+def time_to_go(*args):
+    """:func:`_time_to_go`, compiled."""
+    return _load()["time_to_go"](*args)
+
+
+def mode0_table(*args):
+    """:func:`_mode0_table`, compiled."""
+    return _load()["mode0_table"](*args)
+
+
+def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice):
+    """The backward pass: for i = N-1 .. 0 and every speed level j, the edge e minimising
+    W[rows[i], j, e] + V[i J + offset[j, e]] over the row's ``counts[j]`` edges (edges with
+    K[j, e] > rem[i], leaving the section, excluded); V and ``choice`` filled in place."""
+    inf = float("inf")
+    for i in range(N - 1, -1, -1):
+        base = i * J
+        r = rows[i]
+        ri = rem[i]
+        for j in range(J):
+            n = counts[j]
+            if n == 0:
+                V[base + j] = inf
+                choice[i, j] = 0
+                continue
+            best = W[r, j, 0] + V[base + offset[j, 0]]
+            if K[j, 0] > ri:
+                best = inf
+            arg = 0
+            if ri >= kmax:  # no edge leaves the section here
+                for e in range(1, n):
+                    c = W[r, j, e] + V[base + offset[j, e]]
+                    if c < best:
+                        best = c
+                        arg = e
+            else:
+                for e in range(1, n):
+                    if K[j, e] <= ri:
+                        c = W[r, j, e] + V[base + offset[j, e]]
+                        if c < best:
+                            best = c
+                            arg = e
+            V[base + j] = best
+            choice[i, j] = arg
+        if masked[i]:
+            for j in range(J):
+                if not node_ok[i, j]:
+                    V[base + j] = inf
+
+
+def _time_to_go(tpol, T, K, D, rows, choice, N, J):
+    """The policy's time-to-go: tpol[i J + j] = T[rows[i], j, e] + tpol[next node]."""
+    for i in range(N - 1, -1, -1):
+        r = rows[i]
+        for j in range(J):
+            e = choice[i, j]
+            nxt = (i + K[j, e]) * J + j + D[j, e]
+            tpol[i * J + j] = T[r, j, e] + tpol[nxt]
+
+
+# ------------------------------------------------- the constant-acceleration tables
+MODEL_CODES = {"physical": 0, "constant": 1}
+"""Regeneration models whose constant-acceleration tables are compiled (the others use
+``exp``, whose last bit may differ between numpy and LLVM: they stay on the numpy path)."""
+
+
+def _pairwise(a, lo, n):
+    """numpy's pairwise summation of a[lo:lo + n] (``numpy.add.reduce`` on a contiguous
+    float64 array), operation for operation, so the sum is the same to the last bit."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        while i < n - (n % 8):
+            r0 += a[lo + i]
+            r1 += a[lo + i + 1]
+            r2 += a[lo + i + 2]
+            r3 += a[lo + i + 3]
+            r4 += a[lo + i + 4]
+            r5 += a[lo + i + 5]
+            r6 += a[lo + i + 6]
+            r7 += a[lo + i + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+
+
+def _segment_sum(a, lo, n):
+    """``numpy.add.reduceat``'s sum of one segment: its first element plus the pairwise sum
+    of the rest."""
+    if n <= 1:
+        return a[lo]
+    return a[lo] + _pairwise(a, lo + 1, n - 1)
+
+
+def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
+                 Rn, FTn, FEn, Rc, FTc, FEc, m, tf, tf_t, accel_limit, decel_limit,
+                 has_friction, friction, eta_t, aux_power, receptivity, model, eta_r, p0,
+                 c_const, wang_rakha, approx, tf_e, cost_out, t_out):
+    """Realisation 0 (constant acceleration) of every edge pa -> pb (lattice indices) over
+    L: :meth:`aalrt.driving.graph._Lattice.geometry` and ``_mode0_fast`` sub-step by sub-step, the
+    same operations in the same order (the sums as ``numpy.add.reduceat``). Per edge: ``lo``
+    the lower lattice index, ``i_lo`` the first bound of ``B`` strictly above it, ``n_sub``
+    its sub-steps. ``approx`` (a merged section): every sub-step also within the limits
+    under the track forces ``tf_t`` (traction) and ``tf_e`` (braking), as
+    ``_Lattice._limits_ok``. Fills ``cost_out`` and ``t_out`` (inf where infeasible)."""
+    inf = float("inf")
+    tol = 1e-9
+    up = 1.0 + tol
+    n_c = Rc.size
+    n_b = B.size
+    n_max = 1
+    for e in range(pa.size):
+        n_max = max(n_max, n_sub[e])
+    cbuf = np.empty(n_max)
+    tbuf = np.empty(n_max)
+    for e in range(pa.size):
+        n = n_sub[e]
+        le = L[e]
+        a = a_e[e]
+        p_a, p_b, e_lo = pa[e], pb[e], lo[e]
+        e_hi = max(p_a, p_b)
+        hold = p_a == p_b
+        down = p_b < p_a
+        va, vb = w[p_a], w[p_b]
+        den = vb * vb - va * va
+        ok = True
+        for q in range(n):
+            b0 = e_lo if q == 0 else B[min(i_lo[e] + q - 1, n_b - 1)]
+            b1 = e_hi if q == n - 1 else B[min(i_lo[e] + q, n_b - 1)]
+            if down:
+                uq, xq = w[b1], w[b0]
+            else:
+                uq, xq = w[b0], w[b1]
+            frac = 1.0 if hold else (xq * xq - uq * uq) / den
+            at_node = hold or (b1 - b0) % 2 == 0
+            dd = le if hold else le * frac
+            vsum = uq + xq
+            dt = 2 * dd / vsum if vsum > 0 else inf
+            if at_node:
+                k = (b0 + b1) // 2
+                r_b, f_t, f_lim = Rn[k], FTn[k], FEn[k]
+            else:
+                k = min((b0 + b1 - 1) // 2, n_c - 1)
+                r_b, f_t, f_lim = Rc[k], FTc[k], FEc[k]
+            force = m * a + r_b + tf
+            trac = max(force, 0.0)
+            brake = max(-force, 0.0)
+            fin = dt < inf
+            okq = (trac <= f_t * up + tol) and fin and not (force > 0 and a > accel_limit + tol)
+            f_e = brake if wang_rakha else min(brake, f_lim)
+            if has_friction:
+                okq = okq and (brake - f_e <= friction * up)
+            f = m * a + Rn[b0] + tf_t
+            okq = okq and ((f <= FTn[b0] * up + tol) or (f <= 0))
+            f = m * a + Rn[b1] + tf_t
+            okq = okq and ((f <= FTn[b1] * up + tol) or (f <= 0))
+            if approx and dd > 0:
+                a_s = (xq * xq - uq * uq) / (2 * dd)
+                f = m * a_s + r_b + tf_t
+                okq = okq and (max(f, 0.0) <= f_t * up + tol) and not (
+                    f > 0 and a_s > accel_limit + tol)
+                if has_friction:
+                    b_s = max(-(m * a_s + r_b + tf_e), 0.0)
+                    fe_s = b_s if wang_rakha else min(b_s, f_lim)
+                    okq = okq and (b_s - fe_s <= friction * up)
+            vm = 0.5 * vsum
+            if model == 0:
+                p_el = max(eta_r * f_e * vm - (p0 if f_e * vm > 0 else 0.0), 0.0)
+            else:
+                p_el = c_const * f_e * vm
+            aux = min(p_el, aux_power)
+            used = aux + receptivity * (p_el - aux)
+            cbuf[q] = trac * dd / eta_t - (used * dt if fin else 0.0)
+            tbuf[q] = dt
+            ok = ok and okq
+        ok = ok and (-a <= decel_limit + tol)
+        if ok:
+            cost_out[e] = _segment_sum(cbuf, 0, n)
+            t_out[e] = _segment_sum(tbuf, 0, n)
+        else:
+            cost_out[e] = inf
+            t_out[e] = inf
+
+
+_pairwise_py, _segment_sum_py = _pairwise, _segment_sum  # the plain-Python versions

@@ -1,0 +1,556 @@
+"""Optimal driving for a running time: the DP over the graph with a time penalty, searched until
+the running time is met (:func:`optimal_run`, :func:`optimal_front`,
+:func:`minimum_running_time`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from ..io.line import Segment
+from ..io.vehicle import Vehicle
+from .edge import _track
+from .graph import _Graph, _graph
+from .result import DrivingResult
+
+
+def _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty):
+    if not isinstance(vehicle, Vehicle):
+        raise TypeError(f"vehicle must be an aalrt.Vehicle, got {type(vehicle).__name__}")
+    if not hasattr(segment, "length_m"):
+        raise TypeError(f"segment must be an aalrt.Segment, got {type(segment).__name__}")
+    r = float(receptivity)
+    if not (0.0 <= r <= 1.0) or math.isnan(r):
+        raise ValueError(f"receptivity must lie in [0, 1] (1: all regenerated energy used, 0: "
+                         f"none), got {receptivity!r}")
+    L = float(segment.length_m)
+    if not (L > 0 and math.isfinite(L)):
+        raise ValueError(f"segment {segment.label}: length_m must be > 0, got {L!r}")
+    for name, val in (("ds", ds), ("dv", dv)):
+        if not (float(val) > 0 and math.isfinite(float(val))):
+            raise ValueError(f"{name} must be a finite step > 0, got {val!r}")
+    if L / ds < 10:
+        raise ValueError(f"ds={ds:g} m is too coarse for run {segment.label} of {L:g} m: the "
+                         f"grid needs at least 10 distance steps (ds <= {L / 10:g} m)")
+    _, lim, _ = _track(segment, np.linspace(0.0, L, 201))
+    if np.any(np.isnan(lim)):
+        k = int(np.flatnonzero(np.isnan(lim))[0])
+        raise ValueError(f"segment {segment.label}: speed limit nan at s={k * L / 200:g} m; a "
+                         f"speed limit must be a number > 0 (or none)")
+    if np.any(lim <= 0):
+        k = int(np.flatnonzero(lim <= 0)[0])
+        raise ValueError(f"segment {segment.label}: speed limit {lim[k]:g} m/s at s="
+                         f"{k * L / 200:g} m; a speed limit must be > 0")
+    v_top = min(vehicle.line_speed, float(np.max(lim)))
+    if v_top / dv < 10:
+        raise ValueError(f"dv={dv:g} m/s is too coarse: the speed grid needs at least 10 "
+                         f"steps below the top speed {v_top:g} m/s (dv <= {v_top / 10:g} m/s)")
+    if running_time_s is not None and time_penalty is not None:
+        raise ValueError("give running_time_s or time_penalty, not both")
+    if running_time_s is not None and (isinstance(running_time_s, (str, bytes, bool))
+                                       or not math.isfinite(float(running_time_s))
+                                       or float(running_time_s) <= 0):
+        raise ValueError(f"running_time_s must be a number of seconds > 0 (or None for the "
+                         f"least-energy driving), got {running_time_s!r}")
+    if time_penalty is not None and not (0 <= float(time_penalty) < math.inf):
+        raise ValueError(f"time_penalty must be finite and >= 0 [J/s], got {time_penalty!r}")
+    return r
+
+
+def _check_search(max_span, max_passes=1):
+    for name, val, least in (("max_span", max_span, 1), ("max_passes", max_passes, 1)):
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {val!r}")
+
+
+def _check_boundary(vehicle, segment, v_start, v_end):
+    """Boundary speeds: finite, >= 0, within the line speed and the speed limit where the
+    run starts / ends."""
+    for name, val, s in (("v_start", v_start, 0.0), ("v_end", v_end, float(segment.length_m))):
+        x = float(val)
+        lim = min(vehicle.line_speed, float(np.asarray(segment.speed_limit_at(s))))
+        if not (math.isfinite(x) and 0.0 <= x <= lim + 1e-9):
+            raise ValueError(f"{name} must be a speed in [0, {lim:g}] m/s (0: standstill; at "
+                             f"most the line speed and the speed limit at s={s:g} m of run "
+                             f"{segment.label}), got {val!r}")
+
+
+def _boundary_used(g, v_start, v_end):
+    """The grid speeds used for v_start / v_end, with a warning where they moved."""
+    import warnings
+
+    out = {}
+    for name, val, j in (("v_start", v_start, g.j_start), ("v_end", v_end, g.j_end)):
+        used = float(g.v[j])
+        if abs(used - float(val)) > 1e-6:
+            warnings.warn(f"{name}={float(val):g} m/s is not a speed of the grid (dv="
+                          f"{g.dv:.4g} m/s): the run uses {used:.4f} m/s", UserWarning,
+                          stacklevel=3)
+        out[f"{name}_m_s"] = used
+    return out
+
+
+def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
+                         dv: float = 0.05, max_span: int = 48, _graph_=None, *,
+                         v_start: float = 0.0, v_end: float = 0.0) -> float:
+    """Shortest running time on the DP grid (flat-out driving). [s]
+
+    The DP pass minimising time (energy as a tie-break). :func:`flat_out` gives the same
+    driving by direct integration, off the grid (with the same ``v_start``, ``v_end``).
+    """
+    if _graph_ is None:
+        _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None, v_start, v_end)
+    path, _ = g.solve(1.0, w_energy=1e-9)
+    return g.totals(path)[0]
+
+
+def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None = None,
+                receptivity: float = 1.0, *, time_penalty: float | None = None,
+                ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
+                regen_model: str | None = None, time_tol_s: float = 0.02,
+                gap_tol: float = 1e-3, lam_guess: float = 3e5,
+                max_passes: int = 30, v_start: float = 0.0,
+                v_end: float = 0.0) -> DrivingResult:
+    """Energy-optimal driving of one run (exact DP over position; module docstring).
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), each taken as the nearest speed of the grid (a warning where that moves it by
+    more than 1e-6 m/s; ``options["v_start_m_s"]``, ``options["v_end_m_s"]`` the speeds used).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its ``regen_model`` (physical by default) gives the regeneration; ``aux_power_W`` the
+        auxiliaries served first from it; ``accel_limit``, ``decel_limit`` and the traction and
+        electric-brake limits bound the forces.
+    segment : Segment
+        The run (standstill to standstill over ``length_m``); gradient, speed limit and curve
+        radius from ``gradient_at``/``speed_limit_at``/``radius_at`` when it has a profile.
+    running_time_s : float, optional
+        Running time to meet; ``None`` (with no ``time_penalty``) gives the minimum-energy
+        driving whatever its time. Below the minimum running time: ValueError naming it. [s]
+    receptivity : float
+        Fraction in [0, 1] of the regenerated surplus (after the auxiliaries) the line uses:
+        1 (default) the thesis's assumption, 0 a line with no receptive load. [-]
+    time_penalty : float, optional
+        mu >= 0: minimise net energy + mu x running time instead (the front). [J/s]
+    ds, dv : float
+        Distance and speed steps of the grid (1 m, 0.05 m/s). [m], [m/s]
+    max_span : int
+        Longest edge in distance steps (module docstring). [-]
+    regen_model : str, optional
+        Override the vehicle's regeneration model.
+    time_tol_s : float
+        The search stops when the path's time is within this of the target ... [s]
+    gap_tol : float
+        ... and its duality-gap bound is below this fraction of the larger of |net energy| and
+        the kinetic energy at the top speed (or when the bound alone is, and the hull holds
+        no vertex nearer the target). [-]
+    lam_guess : float
+        First multiplier where no coarser grid gives one. [J/s]
+    max_passes : int
+        DP passes at most in the multiplier search. [-]
+
+    Returns
+    -------
+    DrivingResult
+        ``options`` holds ``lagrange_multiplier`` [J/s], ``duality_gap_bound_J``,
+        ``target_time_s``, ``min_time_s`` (None where the search did not need it) and
+        ``passes``.
+    """
+    r = _check_inputs(vehicle, segment, receptivity, ds, dv, running_time_s, time_penalty)
+    _check_search(max_span, max_passes)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
+    opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=running_time_s,
+                time_penalty=time_penalty, **_boundary_used(g, v_start, v_end))
+    if time_penalty is not None or running_time_s is None:
+        lam = float(time_penalty or 0.0)
+        path, _ = g.solve(lam)
+        opts.update(lagrange_multiplier=lam, duality_gap_bound_J=0.0, passes=1)
+        return _result(g, path, "optimal", r, opts)
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
+    path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
+    opts.update(info)
+    res = _result(g, path, "optimal", r, opts)
+    _warn_time(res, float(running_time_s), time_tol_s)
+    _warn_costing(res)
+    return res
+
+
+def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivity: float = 1.0,
+                 *, ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
+                 regen_model: str | None = None, time_tol_s: float = 0.02,
+                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
+                 max_passes: int = 30, at_least_minimum: bool = False,
+                 v_start: float = 0.0, v_end: float = 0.0) -> list[DrivingResult]:
+    """:func:`optimal_run` at several running times of one run, sharing the grid, the edge
+    tables and every DP pass (each pass is a point of the lower hull that serves all
+    targets). Same parameters, and ``at_least_minimum``: a target below the grid's minimum
+    running time is raised to it (instead of the error); returns one :class:`DrivingResult`
+    per running time (``options["target_time_s"]`` the target used)."""
+    times = [float(t) for t in np.atleast_1d(running_times_s)]
+    if not times:
+        raise ValueError("running_times_s is empty: give at least one running time [s]")
+    r = _check_inputs(vehicle, segment, receptivity, ds, dv, times[0], None)
+    _check_search(max_span, max_passes)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
+    bounds = _boundary_used(g, v_start, v_end)
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
+    out = []
+    for T in times:
+        if at_least_minimum and (search.fast is not None or T < search.guess_t_fast() + 1.0):
+            T = max(T, search.t_fast)
+        try:
+            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+        except ValueError:
+            if not (at_least_minimum and search.fast is not None and T < search.fast[0]):
+                raise
+            T = search.fast[0]  # below the grid's minimum after all: raised to it
+            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+        opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
+                    time_penalty=None, **bounds, **info)
+        out.append(_result(g, path, "optimal", r, opts))
+        _warn_time(out[-1], T, time_tol_s)
+        _warn_costing(out[-1])
+    return out
+
+
+class _CoarseGuess:
+    """First multipliers from the same problem on a grid ``factor`` times coarser in distance
+    and speed (16x fewer nodes). ``guess(T)``: the multiplier meeting T there; ``time_at(lam)``:
+    the coarse optimum's running time at lam (to calibrate the shift between the grids)."""
+
+    def __init__(self, g, max_span, lam_guess, factor=4):
+        ds, dv = g.ds * factor, g.dv * factor
+        # a guess only: costed on the coarse speed grid itself (one lattice step per speed
+        # step)
+        gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv,
+                    v_start=g.v[g.j_start], v_end=g.v[g.j_end])
+        self.search = _TimeSearch(gc, lam_guess)
+
+    @classmethod
+    def make(cls, g, max_span, lam_guess, factor=4):
+        """None where the coarse grid would have fewer than 10 steps."""
+        if (float(g.segment.length_m) / (g.ds * factor) < 10
+                or g.v_top / (g.dv * factor) < 10):
+            return None
+        return cls(g, max_span, lam_guess, factor)
+
+    def guess(self, T):
+        try:
+            _, info = self.search.meet(T, 0.2, 1e-2, 6, deviate=False)  # a guess only
+        except ValueError:  # below the coarse grid's minimum time: start near flat-out
+            return 1e7
+        return max(info["lagrange_multiplier"], 0.0)
+
+    def time_at(self, lam):
+        """The coarse optimum's running time at lam [s], or None where the coarse grid has
+        no feasible path (its error would name the coarse grid, not the caller's)."""
+        for p in self.search.points:
+            if p[0] == lam:
+                return p[1]
+        try:
+            t, _c, _o, _p = self.search._eval(lam)
+        except ValueError:
+            return None
+        return t
+
+
+class _TooFast(ValueError):
+    """A running-time target below the grid's minimum."""
+
+
+LATE_TOL = 0.005
+"""A running-time target at most this fraction below the grid's minimum running time (the
+grid's own error on the minimum time: 0.1-0.6 % at 1-2 m) gets the grid's flat-out run, late,
+with a warning, rather than an error. [-]"""
+
+
+def _warn_time(res, T, time_tol_s):
+    """Warn where the driving misses its running-time target (early or late)."""
+    import warnings
+
+    short = res.options.get("time_short_s")
+    if short is None or T is None:
+        return
+    if short < -1e-6:
+        warnings.warn(
+            f"running_time_s={T:g} s is {-short:.2f} s below the minimum running time "
+            f"{res.time_s:.2f} s of run {res.segment.label} on the grid ds="
+            f"{res.options.get('ds_m', 0):.3g} m, dv={res.options.get('dv_m_s', 0):.3g} m/s: "
+            f"the result is that flat-out run, {-short:.2f} s late (a finer grid, or "
+            f"aalrt.driving.flat_out for the minimum off the grid)", UserWarning, stacklevel=3)
+    elif short > max(time_tol_s, 1e-3 * T) and res.options.get("lagrange_multiplier") == 0:
+        warnings.warn(
+            f"running_time_s={T:g} s is more than the least-energy driving of run "
+            f"{res.segment.label} needs: the result arrives in {res.time_s:.1f} s, "
+            f"{short:.1f} s early (more time saves no traction energy; the auxiliaries' draw "
+            f"over the wait is not in net_energy_J)", UserWarning, stacklevel=3)
+    elif short > max(time_tol_s, 1e-3 * T):
+        gap = res.options.get("duality_gap_bound_J", float("nan"))
+        warnings.warn(
+            f"running_time_s={T:g} s: the result of run {res.segment.label} arrives in "
+            f"{res.time_s:.1f} s, {short:.1f} s early; the front of energy against time is "
+            f"flat there, so it is within the duality-gap bound ({gap / 1e3:.3g} kJ) of the "
+            f"optimum at {T:g} s but does not use the time (lower gap_tol or time_tol_s to "
+            f"meet it)", UserWarning, stacklevel=3)
+
+
+LAM_MAX = 1e8
+"""Multiplier [J/s] past which the search takes the minimum-time pass (flat-out driving)."""
+
+
+class _TimeSearch:
+    """The multiplier search on the lower hull of (time, objective), reusing its passes.
+
+    Every pass keeps its tables, and :meth:`_Graph.deviations` turns its policy into the
+    cheapest path found with running time <= the target; the search stops when that path is
+    within ``time_tol_s`` of the target and its duality-gap bound is below ``gap_tol``.
+    ``guess`` maps a target time to a first multiplier (from a coarser grid's search).
+    """
+
+    def __init__(self, g, lam_guess, guess=None):
+        self.g, self.lam_guess, self.guess = g, float(lam_guess), guess
+        self.points = []  # (lam, t, c, L(lam), path) of every pass
+        self.passes = 0
+        self.fast = None  # (t, c, path) of the minimum-time pass, computed when needed
+
+    def guess_t_fast(self):
+        """The coarse grid's minimum running time (cheap), or the fine one without it. [s]"""
+        return self.guess.search.t_fast if self.guess is not None else self.t_fast
+
+    def scale(self, cost):
+        """Energy scale of the gap tolerance: the larger of |net energy| and the kinetic
+        energy at the grid's top speed (the energy the driving moves around). [J]"""
+        return max(abs(cost), 0.5 * self.g.vehicle.effective_mass_kg * self.g.v_top**2)
+
+    @property
+    def t_fast(self):
+        """The grid's minimum running time (one DP pass minimising time). [s]"""
+        if self.fast is None:
+            p_fast, _ = self.g.solve(1.0, w_energy=1e-9)
+            self.passes += 1
+            t, c = self.g.totals(p_fast)
+            self.fast = (t, c, p_fast)
+        return self.fast[0]
+
+    def _eval(self, lam):
+        path, obj = self.g.solve(lam, keep=True)
+        self.passes += 1
+        t, c = self.g.totals(path)
+        self.points.append((lam, t, c, obj, path))
+        return t, c, obj, path
+
+    def _too_fast(self, T):
+        g = self.g
+        raise _TooFast(
+            f"running_time_s={T:g} s is below the minimum running time {self.t_fast:.2f} s "
+            f"of run {g.segment.label} (flat-out driving on the grid ds={g.ds:.3g} m, "
+            f"dv={g.dv:.3g} m/s, more than {100 * LATE_TOL:g} % below it); allowed: "
+            f"running_time_s >= {self.t_fast * (1 - LATE_TOL):.2f} (a target up to "
+            f"{100 * LATE_TOL:g} % below the grid's minimum gets its flat-out run, late, with "
+            f"a warning); optimal_runs(..., at_least_minimum=True) raises a target to the "
+            f"minimum; aalrt.driving.flat_out gives the minimum off the grid")
+
+    def meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
+        """The cheapest path found with time <= T, and its diagnostics; a T below the grid's
+        minimum running time by at most :data:`LATE_TOL` of it gets the minimum-time path
+        (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum."""
+        try:
+            path, info = self._meet(T, time_tol_s, gap_tol, max_passes, deviate)
+        except _TooFast:
+            if not (T >= self.t_fast * (1 - LATE_TOL)):
+                raise
+            path = self.fast[2]
+            info = dict(lagrange_multiplier=LAM_MAX, duality_gap_bound_J=0.0, passes=0,
+                        min_time_s=self.fast[0])
+        info["time_short_s"] = T - self.g.totals(path)[0]
+        return path, info
+
+    def _meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
+        g = self.g
+        if not (T > 0 and math.isfinite(T)):
+            raise ValueError(f"running_time_s must be a finite time > 0 [s], got {T!r}")
+        start = self.passes
+        if self.fast is None and self.guess is not None and T < self.guess.search.t_fast + 1.0:
+            _ = self.t_fast  # near the coarse grid's minimum time: the fine one first
+        if self.fast is not None and T < self.fast[0] - 1e-6:
+            self._too_fast(T)
+        best = None  # cheapest path with time <= T: (t, c, path)
+        for _lam, t, c, _obj, path in self.points:
+            if t <= T and (best is None or c < best[1]):
+                best = (t, c, path)
+        if self.fast is not None and self.fast[0] <= T and best is None:
+            best = self.fast
+
+        def vertices():
+            hv = max((p for p in self.points if p[1] <= T), key=lambda p: p[1], default=None)
+            lv = min((p for p in self.points if p[1] > T), key=lambda p: p[1], default=None)
+            return hv, lv
+
+        def gap_of(best):
+            duals = [p[3] - p[0] * T for p in self.points]
+            return max(best[1] - max(duals), 0.0) if duals else math.inf
+
+        hv, lv = vertices()
+        if hv is not None and lv is not None:
+            lam = (hv[2] - lv[2]) / (lv[1] - hv[1])
+        elif self.guess is not None:
+            lam = float(self.guess.guess(T))
+        elif hv is not None:
+            lam = hv[0] / 4
+        elif lv is not None:
+            lam = lv[0] * 4
+        else:
+            lam = self.lam_guess
+        tried = set()
+        n0 = len(self.points)
+        while self.passes - start < max_passes:
+            if lam in tried:
+                break  # the facet between hv and lv holds no other vertex
+            tried.add(lam)
+            if lam > LAM_MAX:  # even time at LAM_MAX J/s is too slow: the minimum-time pass
+                if T < self.t_fast - 1e-6:
+                    self._too_fast(T)
+                if best is None or self.fast[1] < best[1]:
+                    best = self.fast
+                break
+            t, c, obj, path = self._eval(lam)
+            if t <= T and (best is None or c < best[1]):
+                best = (t, c, path)
+            if lam == 0.0 and t <= T:  # the unconstrained optimum already meets the target
+                best = (t, c, path)
+                break
+            if deviate:
+                hv, lv = vertices()
+                bases = [path] + [p[4] for p in self.points[:-1]]
+                if best is not None:
+                    bases.append(best[2])
+                found = g.deviations(T, bases)
+                if found is not None:
+                    t_d, c_d = g.totals(found[0])
+                    if t_d <= T + 1e-6 and (best is None or c_d < best[1]):
+                        best = (t_d, c_d, found[0])
+            hv, lv = vertices()
+            if best is not None:
+                gap = gap_of(best)
+                if gap <= gap_tol * self.scale(best[1]) and (
+                        best[0] >= T - time_tol_s or lv is None or not deviate):
+                    break
+            if (hv is None or lv is None) and self.guess is not None and len(tried) == 1:
+                # one side only: shift the coarse front by the grids' time offset at lam
+                t_c = self.guess.time_at(lam)
+                lam_c = float(self.guess.guess(T - (t - t_c))) if t_c is not None else 0.0
+                lam = lam_c if lam_c not in tried and lam_c > 0 else lam * (
+                    1.25 if hv is None else 0.8)
+            elif hv is None:  # every pass too slow: a larger multiplier
+                step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
+                lam = lv[0] * step if lv[0] > 0 else self.lam_guess
+            elif lv is None:  # every pass fast enough: a smaller one
+                step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
+                lam = hv[0] / step if hv[0] > 100.0 else 0.0
+            elif lv[1] - hv[1] > 0.3 and hv[0] > 0 and lv[0] > 0:
+                # a wide bracket: interpolate the time in log(lam) (regula falsi), or bisect
+                # in log(lam) when the last two passes fell on the same side (stagnation)
+                x = (T - hv[1]) / (lv[1] - hv[1])
+                if len(self.points) - n0 >= 2 and (
+                        (self.points[-1][1] <= T) == (self.points[-2][1] <= T)):
+                    x = 0.5
+                x = min(max(x, 0.05), 0.95)
+                lam = math.exp(math.log(hv[0]) + x * (math.log(lv[0]) - math.log(hv[0])))
+            else:
+                lam = (hv[2] - lv[2]) / (lv[1] - hv[1])  # slope of the hull between them
+        g.kept = None
+        if best is None:  # max_passes without a path fast enough: the minimum-time pass
+            if T < self.t_fast - 1e-6:
+                self._too_fast(T)
+            best = self.fast
+        hv, lv = vertices()
+        lam_used = ((hv[2] - lv[2]) / (lv[1] - hv[1]) if hv is not None and lv is not None
+                    else (hv[0] if hv is not None else 0.0))
+        gap = gap_of(best)
+        if best is self.fast and math.isinf(gap):
+            gap = 0.0  # only the fastest paths meet T; the min-time pass took the cheapest
+        return best[2], dict(lagrange_multiplier=lam_used, duality_gap_bound_J=gap,
+                             passes=self.passes - start,
+                             min_time_s=self.fast[0] if self.fast is not None else None)
+
+
+COSTING_TOL = 0.05
+"""Largest share [%] of the traction supply energy by which a result's net energy may lie
+below its path re-costed every 0.1 m (:meth:`DrivingResult.recost`) before
+:func:`optimal_run` warns (issue 18's bound). The known case past it: a coast or brake
+edge inside a clothoid, whose curve force the DP takes at its mean over pieces of up to
+:data:`aalrt.driving.track.CLOTHOID_PIECE_M` (Ridge -> Market of
+``data/lines/example_ttobench.json``: 0.68 % at 1 m / 0.05 m/s, 80 s)."""
+
+
+class CostingWarning(UserWarning):
+    """A driving result's net energy is below its own path re-costed finely."""
+
+
+def _warn_costing(res) -> None:
+    """Warn when ``res`` reports less energy than its path costs (:data:`COSTING_TOL`)."""
+    rc = res.recost()["net_energy_J"]
+    scale = max(abs(res.traction_energy_J), 1.0)
+    gap = 100.0 * (rc - res.net_energy_J) / scale
+    if gap > COSTING_TOL:
+        warnings.warn(
+            f"{res.segment.label}: the DP's net energy {res.net_energy_J / 1e6:.4f} MJ is "
+            f"{gap:.3f} % of the traction energy below its path re-costed every 0.1 m "
+            f"({rc / 1e6:.4f} MJ; bound {COSTING_TOL:g} %): use recost_net_MJ of summary() "
+            f"for this run's energy", CostingWarning, stacklevel=3)
+
+
+def _result(g, path, method, receptivity, opts):
+    _, steps = g.evaluate(path)
+    opts = dict(opts)
+    opts["dp_time_s"], opts["dp_net_energy_J"] = g.totals(path)
+    opts["merged_sections"] = int(np.count_nonzero(g.merged))
+    return DrivingResult(g.segment, g.vehicle, method, steps, receptivity, opts)
+
+
+def optimal_front(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
+                  penalties=None, n_points: int = 12, **options) -> pd.DataFrame:
+    """Front of net energy against running time by a sweep of the time penalty.
+
+    Parameters
+    ----------
+    penalties : sequence of float, optional
+        Time penalties mu [J/s]; by default 0 and ``n_points - 1`` geometric values from
+        1 kW to 2 MW (past which the flat-out driving is reached on the AALRT).
+
+    Returns
+    -------
+    pandas.DataFrame
+        mu [J/s], time_s, net_MJ, traction_MJ, regen_MJ, coasting_m, braking_m; sorted by time,
+        points beaten by a faster one dropped.
+    """
+    r = _check_inputs(vehicle, segment, receptivity, options.get("ds", 1.0),
+                      options.get("dv", 0.05), None, 0.0)
+    if penalties is None:
+        penalties = np.r_[0.0, np.geomspace(1e3, 2e6, n_points - 1)]
+    for mu in penalties:
+        if not (0 <= float(mu) < math.inf):
+            raise ValueError(f"penalties must be finite and >= 0 [J/s], got {mu!r}")
+    _check_search(options.get("max_span", 48))
+    g = _graph(vehicle, segment, r, options.get("ds", 1.0), options.get("dv", 0.05),
+               options.get("max_span", 48), options.get("regen_model"))
+    rows = []
+    for mu in penalties:
+        path, _ = g.solve(float(mu))
+        res = _result(g, path, "optimal", r, {"time_penalty": float(mu)})
+        rows.append(dict(mu=float(mu), time_s=res.time_s, net_MJ=res.net_energy_J / 1e6,
+                         traction_MJ=res.traction_energy_J / 1e6,
+                         regen_MJ=res.regen_energy_J / 1e6, coasting_m=res.coasting_m,
+                         braking_m=res.braking_m))
+    df = pd.DataFrame(rows).sort_values(["time_s", "net_MJ"]).reset_index(drop=True)
+    keep = df.net_MJ.cummin() == df.net_MJ
+    return df[keep].drop_duplicates(subset=["time_s"]).reset_index(drop=True)

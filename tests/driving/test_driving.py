@@ -1,0 +1,410 @@
+"""Energy-optimal driving (aalrt.driving): structure, exactness, convergence, an independent
+NLP, the ledger, monotonicity, blending and bad input.
+
+Grids: most tests use ds = 2 m, dv = 0.1 m/s (4x fewer nodes than the 1 m / 0.05 m/s default)
+to keep the file fast; the numbers pinned below were measured on those grids.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import aalrt
+from aalrt.driving import REGIMES, edge_energy, flat_out, minimum_running_time, optimal_run
+from aalrt.driving.graph import _Graph
+from aalrt.physics.resistance import grade_resistance
+
+GRID = dict(ds=2.0, dv=0.1)
+
+
+@pytest.fixture(scope="module")
+def line():
+    return aalrt.Line.aalrt()
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return aalrt.Vehicle.aalrt()
+
+
+def level(length=800.0, limit=None):
+    return aalrt.Segment("A", "B", length, 0.0, 0, "forward", limit)
+
+
+def _phases(res, min_len):
+    """Regime sequence: consecutive rows of one regime joined (a limit curve is many short
+    rows), runs shorter than ``min_len`` dropped, neighbours of one regime joined again."""
+    st = res.steps
+    runs = []
+    for r, grp in itertools.groupby(zip(st.regime, st.s_end - st.s_start, strict=True),
+                                    key=lambda x: x[0]):
+        runs.append((r, sum(x[1] for x in grp)))
+    return [r for r, _ in itertools.groupby(r for r, ln in runs if ln >= min_len - 1e-9)]
+
+
+# ------------------------------------------------------------- Pontryagin
+def test_pontryagin_structure_level_constant_receptivity_zero():
+    """Constant efficiencies, nothing to gain from regeneration: full traction, hold, coast,
+    full brake -- in that order (the brake at the deceleration limit)."""
+    v = aalrt.Vehicle.aalrt(regen_model="constant", aux_power_W=0.0)
+    seg = level(800.0)
+    t_min = minimum_running_time(v, seg, **GRID)
+    res = optimal_run(v, seg, running_time_s=1.1 * t_min, receptivity=0.0, **GRID)
+    rank = {"traction": 0, "hold": 1, "coast": 2, "electric": 3, "friction": 3}
+    seq = _phases(res, 2 * GRID["ds"])
+    ranks = [rank[r] for r in seq]
+    assert ranks == sorted(ranks), seq
+    assert seq[0] == "traction" and rank[seq[-1]] == 3 and "coast" in seq
+    brake = res.steps[res.steps.regime.isin(["electric", "friction"])]
+    # the brake phase runs at the deceleration limit (full brake) but for the grid's rounding
+    # where it starts (one or two edges of a few metres)
+    d = brake.s_end - brake.s_start
+    assert float((-brake.accel * d).sum() / d.sum()) > 0.97 * v.decel_limit
+    # (a limit curve is one row per lattice piece: the share of the brake distance driven
+    # at the deceleration limit exactly, not the longest row)
+    at_limit = np.isclose(-brake.accel, v.decel_limit, rtol=1e-6)
+    assert float(d[at_limit].sum() / d.sum()) > 0.5
+    assert res.regen_used_J == 0.0  # receptivity 0 and no auxiliaries: regeneration is worthless
+
+
+def test_minimum_time_equals_flat_out():
+    """At the minimum running time the optimum is flat-out driving: within 0.5 % in time and
+    0.5 % in energy of the off-grid integration (measured 0.1 % and 0.05 % at 1 m / 0.05 m/s,
+    0.6 %/0.03 % at 2 m / 0.1 m/s; the DP's time converges from below as ds shrinks)."""
+    v = aalrt.Vehicle.aalrt(regen_model="constant", aux_power_W=0.0)
+    seg = level(1000.0)
+    fo = flat_out(v, seg, receptivity=0.0)
+    res = optimal_run(v, seg, time_penalty=1e9, receptivity=0.0, ds=1.0, dv=0.05)
+    assert res.time_s == pytest.approx(fo.time_s, rel=5e-3)
+    assert res.traction_energy_J == pytest.approx(fo.traction_energy_J, rel=5e-3)
+    # flat-out driving reproduces simulate_run's CBR run (accelerate, cruise, CBR)
+    line = aalrt.Line.aalrt()
+    seg = line.segment("Ayat-2", "Ayat-1")
+    from aalrt.driving.run import simulate_run
+
+    cbr = simulate_run(aalrt.Vehicle.aalrt(), seg, "cbr")
+    fo = flat_out(aalrt.Vehicle.aalrt(), seg)
+    assert fo.time_s == pytest.approx(cbr.time_s, rel=1e-3)
+    assert fo.traction_energy_J == pytest.approx(cbr.traction_energy_J, rel=2e-3)
+
+
+# ------------------------------------------------------------ brute force
+def test_dp_equals_brute_force_on_a_tiny_grid():
+    """Every path through a tiny graph (all speed sequences its edges allow), each edge
+    evaluated on its own with edge_energy (all three realisations): the DP's objective is the
+    minimum over all of them."""
+    from aalrt.driving.graph import _edge_tables
+
+    v = aalrt.Vehicle.aalrt()
+    seg = aalrt.Segment("A", "B", 14.0, 0.5, 0, "forward", 2.0)
+    lam = 2e4
+    g = _Graph(v, seg, 2.0, 0.5, 1.0, 3)
+    assert g.N == 7 and g.J == 5
+    path, obj = g.solve(lam)
+    G = float(grade_resistance(seg.gradient_deg, v))
+    memo = {}
+
+    def edge_value(j, k, d):
+        if (j, k, d) not in memo:
+            parts = _edge_tables(
+                v, np.array([g.v[j]]), np.array([g.v[j + d]]), np.array([k * g.ds]),
+                seg.gradient_deg, G, 1.0, np.array([True]), dv=g.dv)
+            memo[j, k, d] = min(c[0] + lam * t[0] for c, t in parts)  # three realisations
+        return memo[j, k, d]
+
+    best, count = math.inf, 0
+    stack = [(0, 0, 0.0)]
+    while stack:
+        i, j, acc = stack.pop()
+        if i == g.N:
+            if j == 0:
+                count += 1
+                best = min(best, acc)
+            continue
+        for e in np.flatnonzero(g.valid[j]):
+            k, d = int(g.K[j, e]), int(g.D[j, e])
+            if i + k > g.N or not 0 <= j + d < g.J:
+                continue
+            val = edge_value(j, k, d)
+            if np.isfinite(val):
+                stack.append((i + k, j + d, acc + val))
+    assert count > 500  # a real search, not a handful of paths
+    assert obj == pytest.approx(best, rel=1e-9)
+    t, c = g.totals(path)
+    assert c + lam * t == pytest.approx(obj, rel=1e-9)
+
+
+# -------------------------------------------------------- grid convergence
+# Net energy [MJ] of the optimal driving at 1.05 x the CBR run's time (physical model,
+# receptivity 1) on the default grid (1 m, 0.05 m/s) and on the grid with both steps halved
+# (0.5 m, 0.025 m/s): measured and pinned on the costing lattice of issue 18 (at 1 m: the old
+# optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact costing on sub-steps
+# 7.77577 / 7.56436 / 11.97481 / 3.12155, the lattice 7.68941 / 7.48702 / 11.89609 / 3.07217
+# for the four runs below, in order; each re-costed every 0.1 m within 0.05 %).
+CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
+    ("Ayat-2", "Ayat-1"): (7.68941, 7.68275),  # -0.04 %, t 0/0 s, 2.7/1.8 kJ
+    ("Ayat-1", "Ayat-2"): (7.48702, 7.47300),  # -0.09 %, t 0/0 s, 4.1/3.7 kJ
+    ("Mazoria", "Chemical Co."): (11.89609, 11.87234),  # -0.14 %, t 0/0.006 s, 9.1/4.2 kJ
+    ("Chemical Co.", "Mazoria"): (3.07217, 3.03388),  # -0.34 %, t 0/0 s, 7.3/0.5 kJ
+}
+
+
+def test_grid_convergence_pinned(line, vehicle):
+    """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) lowers the net energy at a
+    fixed running time by < 0.5 % of the energy the driving moves around -- the run's
+    traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
+    larger (measured 0.04-0.34 % on the costing lattice; 0.34-0.47 % with the exact costing
+    on sub-steps before it, whose coarser curves cost more). Each path takes at most the
+    target time, its duality-gap bound is below 0.2 % of the same scale, and the re-costed
+    path agrees with the DP within 0.05 % of its traction energy."""
+    from aalrt.driving.run import simulate_run
+
+    for (a, b), pinned in CONVERGENCE.items():
+        seg = line.segment(a, b)
+        T = 1.05 * simulate_run(vehicle, seg, "cbr").time_s
+        res = [optimal_run(vehicle, seg, running_time_s=T, ds=ds, dv=dv)
+               for ds, dv in ((1.0, 0.05), (0.5, 0.025))]
+        vals = [r.net_energy_J / 1e6 for r in res]
+        scale = max(res[0].traction_energy_J, vehicle.kinetic_energy_at_line_speed_J) / 1e6
+        for r in res:
+            assert r.time_s <= T + 1e-6, seg.label
+            assert r.options["duality_gap_bound_J"] / 1e6 < 2e-3 * scale, seg.label
+            assert abs(r.summary()["recost_diff_pct"]) < 0.05, seg.label
+        assert vals == pytest.approx(list(pinned), abs=2e-4), seg.label
+        assert -5e-3 * scale < vals[1] - vals[0] < 0, (seg.label, vals)
+
+
+# ------------------------------------------------------------------ ledger
+@pytest.mark.parametrize("a,b,T", [("Meskel square-1", "Legehar", 100.0),
+                                   ("Lideta", "Mexico square", 100.0),
+                                   # steep descents with time to spare: the train gains speed
+                                   # under the electric brake (realisation 2 of an up edge)
+                                   ("Legehar", "Meskel square-1", 127.0),
+                                   ("Lideta", "Coca cola", None)])
+def test_ledger_balances_and_energies_add_up(line, vehicle, a, b, T):
+    seg = line.segment(a, b)
+    res = optimal_run(vehicle, seg, running_time_s=T, **GRID)
+    st0 = res.steps  # the pieces tile the run: contiguous, from 0 to its length
+    assert st0.s_start.iloc[0] == 0.0
+    np.testing.assert_allclose(st0.s_start.to_numpy()[1:], st0.s_end.to_numpy()[:-1],
+                               atol=1e-9)
+    assert (st0.s_end - st0.s_start).sum() == pytest.approx(seg.length_m, abs=1e-6)
+    led = res.ledger()
+    assert abs(res.ledger_residual_J()) < 1e-9 * max(led.traction_work_J, 1e6)
+    st = res.steps
+    assert res.net_energy_J == pytest.approx(res.traction_energy_J - res.regen_used_J)
+    assert res.regen_used_J <= res.regen_energy_J + 1e-6
+    assert res.distance_m == pytest.approx(seg.length_m)
+    assert st.v_start.iloc[0] == 0.0 and st.v_end.iloc[-1] == 0.0
+    assert set(st.regime) <= set(REGIMES)
+    # electric brake work = regeneration + conversion loss >= regeneration
+    assert led.electric_brake_work_J >= res.regen_energy_J
+    s = res.summary()
+    for key in ("time_s", "traction_MJ", "regen_MJ", "net_MJ", "coasting_m", "braking_m"):
+        assert np.isfinite(s[key])
+
+
+# -------------------------------------------------------------- monotone
+def test_net_energy_never_increases_with_more_time(line, vehicle):
+    seg = line.segment("Ayat-2", "Ayat-1")
+    t_min = minimum_running_time(vehicle, seg, **GRID)
+    nets, gaps = [], []
+    for f in (1.0, 1.03, 1.06, 1.1, 1.2):
+        r = optimal_run(vehicle, seg, running_time_s=f * t_min + 1e-6, **GRID)
+        assert r.time_s <= f * t_min + 1e-6
+        nets.append(r.net_energy_J)
+        gaps.append(r.options["duality_gap_bound_J"])
+    # each value is within its duality-gap bound of the optimum at its time
+    for k in range(1, len(nets)):
+        assert nets[k] <= nets[k - 1] + gaps[k] + 1.0
+    assert nets[-1] < 0.7 * nets[0]
+
+
+# ------------------------------------------------------------- blending
+def test_no_friction_while_electric_brake_has_headroom(line, vehicle):
+    from aalrt.physics.blending import electric_brake_limit
+
+    for a, b in [("Ayat-2", "Ayat-1"), ("Lideta", "Mexico square")]:
+        seg = line.segment(a, b)
+        res = optimal_run(vehicle, seg, running_time_s=90.0, **GRID)
+        st = res.steps
+        # pieces reaching below V_LOW (3 m/s) are integrated in fine sub-steps through the
+        # electric brake's fade-out: their mean electric force is not the limit at one speed
+        from aalrt.driving import V_LOW
+        fr = st[(st.friction_force_N > 1e-6) & (np.minimum(st.v_start, st.v_end) >= V_LOW)]
+        vm = 0.5 * (fr.v_start + fr.v_end)
+        lim = np.minimum(electric_brake_limit(vm.to_numpy(), seg.gradient_deg, vehicle),
+                         vehicle.effective_mass_kg * vehicle.decel_limit)
+        # the electric force is at its limit (lowest over the piece's sub-steps) wherever
+        # friction helps; the limit falls with speed, so compare with the piece's fastest end
+        lim_hi = np.minimum(electric_brake_limit(np.maximum(fr.v_start, fr.v_end).to_numpy(),
+                                                 seg.gradient_deg, vehicle), lim)
+        assert np.all(fr.electric_force_N.to_numpy() >= lim_hi * (1 - 1e-9))
+
+
+def test_thesis_model_buys_efficiency_with_friction_physical_does_not(line):
+    """The thesis's eta(a_total) rewards braking harder than the electric brake can (friction
+    raises a, hence eta); the physical model does not. At a generous running time the
+    optimum under "thesis" brakes with friction; under "physical" it uses (almost) none."""
+    seg = line.segment("Ayat-2", "Ayat-1")
+    out = {}
+    for model in ("physical", "thesis"):
+        v = aalrt.Vehicle.aalrt(regen_model=model)
+        r = optimal_run(v, seg, running_time_s=100.0, **GRID)
+        out[model] = r.steps.friction_work_J.sum() / (r.steps.electric_work_J.sum()
+                                                      + r.steps.friction_work_J.sum())
+    assert out["physical"] < 0.05
+    assert out["thesis"] > out["physical"] + 0.05
+
+
+def test_receptivity_zero_values_only_the_auxiliaries(line, vehicle):
+    seg = line.segment("Ayat-2", "Ayat-1")
+    r1 = optimal_run(vehicle, seg, running_time_s=90.0, receptivity=1.0, **GRID)
+    r0 = optimal_run(vehicle, seg, running_time_s=90.0, receptivity=0.0, **GRID)
+    assert r0.net_energy_J > r1.net_energy_J
+    assert r0.regen_used_J == pytest.approx(r0.aux_from_regen_J)
+    assert r0.coasting_m > r1.coasting_m  # coasting replaces braking that earns nothing
+
+
+# ---------------------------------------------------------------- edges
+def test_edge_energy_constant_model_by_hand(vehicle):
+    v = dataclasses.replace(vehicle, regen_model="constant", aux_power_W=0.0)
+    e = edge_energy(v, 10.0, 9.0, 50.0, 0.0, 0.0, n_sub=1)
+    m = v.effective_mass_kg
+    a = (81 - 100) / 100
+    r = aalrt.running_resistance(9.5, v)
+    f_b = -(m * a + r)
+    assert e["ok"] and e["dt"] == pytest.approx(100 / 19)
+    assert e["electric_force"] == pytest.approx(f_b)  # below the electric limit
+    assert e["regen"] == pytest.approx(0.7 * f_b * 9.5 * 100 / 19)
+
+
+# -------------------------------------------------------------- bad input
+def test_bad_input_errors(line, vehicle):
+    seg = line.segment("Ayat-2", "Ayat-1")
+    with pytest.raises(ValueError, match=r"below the minimum running time \d+\.\d+ s"):
+        optimal_run(vehicle, seg, running_time_s=40.0, **GRID)
+    with pytest.raises(ValueError, match=r"receptivity must lie in \[0, 1\].*1\.5"):
+        optimal_run(vehicle, seg, running_time_s=90.0, receptivity=1.5)
+    with pytest.raises(ValueError, match="ds=500 m is too coarse"):
+        optimal_run(vehicle, seg, running_time_s=90.0, ds=500.0)
+    with pytest.raises(ValueError, match="dv=5 m/s is too coarse"):
+        optimal_run(vehicle, seg, running_time_s=90.0, dv=5.0)
+    with pytest.raises(ValueError, match="speed limit 0 m/s"):
+        optimal_run(vehicle, dataclasses.replace(seg, speed_limit=0.0), running_time_s=90.0)
+    with pytest.raises(TypeError, match="aalrt.Vehicle"):
+        optimal_run("AALRT", seg, running_time_s=90.0)
+    with pytest.raises(ValueError, match="speed limit nan"):
+        optimal_run(vehicle, dataclasses.replace(seg, speed_limit=float("nan")), 90.0)
+    with pytest.raises(ValueError, match="time_penalty must be finite and >= 0.*inf"):
+        optimal_run(vehicle, seg, time_penalty=float("inf"))
+    with pytest.raises(ValueError, match="penalties must be finite and >= 0.*-100000"):
+        aalrt.driving.optimal_front(vehicle, seg, penalties=[-1e5])
+    with pytest.raises(ValueError, match="max_span must be an integer >= 1, got 0"):
+        optimal_run(vehicle, seg, 85.0, max_span=0)
+    with pytest.raises(ValueError, match="max_passes must be an integer >= 1, got 0"):
+        optimal_run(vehicle, seg, 85.0, max_passes=0)
+    with pytest.raises(ValueError, match="running_times_s is empty"):
+        aalrt.driving.optimal_runs(vehicle, seg, [])
+
+
+def test_flat_out_brakes_ahead_of_a_lower_speed_limit(vehicle):
+    """On the profiled example line (limit drops), flat-out driving brakes at the
+    deceleration limit before each lower limit (it once dropped speed within one 0.1 m step,
+    at -747 m/s^2), and never exceeds the limit."""
+    from aalrt.io.vehicle import data_dir
+
+    line = aalrt.Line.from_file(data_dir() / "lines" / "example_ttobench.json")
+    for run in line.runs():
+        fo = flat_out(vehicle, run)
+        st = fo.steps
+        assert st.accel.min() >= -vehicle.decel_limit * (1 + 1e-9), run.label
+        lim = np.asarray(run.speed_limit_at(st.s_end.to_numpy()), dtype=float)
+        assert np.all(st.v_end.to_numpy() <= lim + 1e-3), run.label
+
+
+# ---------------------------------------------------------- CasADi + IPOPT
+NLP_RUNS = [("Ayat-2", "Ayat-1", 85.0),             # level (0.009 deg)
+            ("Meskel square-1", "Legehar", 95.0),   # the steep climb (2.767 deg)
+            ("Legehar", "Meskel square-1", 70.0)]   # the steep descent (-2.767 deg)
+
+
+@pytest.mark.parametrize("model", [
+    "constant",
+    pytest.param("physical", marks=pytest.mark.xfail(
+        reason="issue 18 part 4 (open): under physical blending the DP at 1 m is 0.56 % of the "
+               "scale above the NLP on the level run (measured 63 kJ; climb 0.10 %, descent "
+               "0.43 %); the NLP evaluates its forces at interval mean speeds, smooths the "
+               "no-load loss and is not re-costed", strict=False)),
+])
+def test_collocation_nlp_agrees(line, model):
+    """CasADi + IPOPT collocation (an independent direct transcription, 200 intervals,
+    started from its own guess and from the DP's profile, the better kept: IPOPT is a local
+    method and the physical model's no-load loss makes the problem non-convex) at the DP's
+    running time: net energies agree within 0.5 % of the larger of |net| and the kinetic
+    energy at line speed."""
+    pytest.importorskip("casadi")
+    from aalrt.driving import optimal_run_nlp
+
+    v = aalrt.Vehicle.aalrt(regen_model=model)
+    for a, b, T in NLP_RUNS:
+        seg = line.segment(a, b)
+        dp = optimal_run(v, seg, running_time_s=T, ds=1.0, dv=0.05)
+        best = None
+        for init in (None, dp):
+            try:
+                nlp = optimal_run_nlp(v, seg, dp.time_s, initial=init, smoothing_W=100.0)
+            except RuntimeError:  # IPOPT failed from this start
+                continue
+            if nlp["status"] == "Solve_Succeeded" and (
+                    best is None or nlp["net_energy_J"] < best["net_energy_J"]):
+                best = nlp
+        assert best is not None, (seg.label, model)
+        assert best["time_s"] == pytest.approx(dp.time_s, rel=1e-6)
+        scale = max(abs(dp.net_energy_J), v.kinetic_energy_at_line_speed_J)
+        assert abs(best["net_energy_J"] - dp.net_energy_J) <= 5e-3 * scale, (seg.label, model)
+
+
+def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
+    """optimal_runs(..., at_least_minimum=True): a target below the grid's minimum running
+    time is driven at that minimum (flat-out), one above it as asked; without the flag the
+    same target is an error naming the minimum."""
+    from aalrt.driving import optimal_runs
+
+    seg = line.segment("Ayat-2", "Ayat-1")
+    t_min = minimum_running_time(vehicle, seg, **GRID)
+    low, ok = optimal_runs(vehicle, seg, [0.9 * t_min, 1.05 * t_min], at_least_minimum=True,
+                           **GRID)
+    assert low.options["target_time_s"] == pytest.approx(t_min)
+    assert low.time_s == pytest.approx(t_min, abs=1e-6)
+    assert ok.options["target_time_s"] == pytest.approx(1.05 * t_min)
+    assert ok.time_s <= 1.05 * t_min + 1e-6 and ok.net_energy_J < low.net_energy_J
+    with pytest.raises(ValueError, match=f"minimum running time {t_min:.2f} s"):
+        optimal_runs(vehicle, seg, [0.9 * t_min], **GRID)
+
+
+def test_dp_approaches_the_converged_nlp_from_above(line):
+    """Level run, constant model, 85 s: the collocation NLP has converged by 400 intervals
+    (400 -> 800 moves it by < 0.01 %), and the DP approaches it from above as its grid is
+    refined: measured 7.9975 MJ at 1 m / 0.05 m/s (+0.29 %), 7.9922 MJ at 0.5 m / 0.025 m/s
+    (+0.23 %) against 7.9740 MJ (800 intervals); bound 0.5 % at 1 m (it was +1.18 % with the
+    exact costing on sub-steps before the costing lattice, 8.0688 MJ). The NLP evaluates its
+    forces at its intervals' mean speeds and is not re-costed (issue 18 part 4: the 0.1 %
+    target is not met at 1 m)."""
+    pytest.importorskip("casadi")
+    from aalrt.driving import optimal_run_nlp
+
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = line.segment("Ayat-2", "Ayat-1")
+    dp1 = optimal_run(v, seg, running_time_s=85.0)
+    dp05 = optimal_run(v, seg, running_time_s=85.0, ds=0.5, dv=0.025)
+    nlp = [optimal_run_nlp(v, seg, dp1.time_s, n_intervals=n, smoothing_W=100.0)["net_energy_J"]
+           for n in (400, 800)]
+    assert abs(nlp[1] - nlp[0]) < 1e-4 * abs(nlp[1])
+    assert dp1.net_energy_J > dp05.net_energy_J > nlp[1]
+    assert dp1.net_energy_J - nlp[1] < 5e-3 * nlp[1]

@@ -1,0 +1,433 @@
+"""Every path :func:`aalrt.optimal_run` returns costs what the DP says it costs (issue 18.1).
+
+The oracle, ``tests/_recost.py``, re-costs the returned trajectory (the ``steps`` rows, v^2
+linear in s in each) in steps of at most 0.1 m with the track where the train is -- gradient,
+curve and tunnel forces looked up at every step, every track breakpoint a step boundary -- and
+the same physics written out again from the package's docstrings (it calls none of the
+package's force or energy functions). Its net supply energy must agree with the DP's
+``net_energy_J`` within 0.05 % (and so must its traction supply and regenerated-used parts),
+and its running time with ``time_s``.
+
+Normaliser of the 0.05 %: |DP net energy|; for a near-zero net (|net| < 10 % of the DP's
+traction supply energy, e.g. a descent at receptivity 0) the traction supply energy
+(``_recost.relative_error``).
+
+Cases (``CASES``): a constant gradient (the level Table A.1 run Ayat-2 -> Ayat-1 and the
+2.767 degree descent Legehar -> Meskel square-1), a stepped profile with off-grid gradient
+steps, a clothoid curve, a tunnel (vehicle with ``tunnel_factor`` 2) and a lower speed limit,
+a smooth raised-cosine hill, a climb-level-descent run with raised-cosine transitions, and
+Market -> Ridge of ``data/lines/example_ttobench.json``; physical and constant regeneration
+models at receptivity 1 and 0 (every combination on the level run, two per profiled run,
+so that each profile sees both models and both receptivities across the file). Running
+times about 1.1 x the flat-out minimum. Grid ``GRID`` (5 m / 0.2 m/s), coarse on purpose:
+the exactness asked for holds on any grid.
+
+The oracle's own checks come first: it equals the package's own edge physics integrated on
+0.1 m sub-steps on a constant track (so a disagreement with the DP there is the DP's
+quadrature, not a different physics); a frictionless coast over a hill costs nothing and
+conserves energy; a coast under every resistance (Davis, grade, Roeckl curve, tunnel; the
+ODE integrated with the package's force functions) needs neither traction nor brake; and
+hand values of traction, constant-efficiency regeneration and physical blending in the
+fade-out zone.
+
+Run ``python tests/test_driving_recost.py`` to print the table of every case (DP and
+re-costed energies, their difference, the traction-force excursion over the tractive
+effort along the path).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import aalrt
+from aalrt.io.line import Profile, Segment
+from aalrt.io.vehicle import KMH, data_dir
+
+
+def _load_oracle():
+    path = Path(__file__).resolve().parent / "_recost.py"
+    spec = importlib.util.spec_from_file_location("_aalrt_recost_oracle", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses need the module registered
+    spec.loader.exec_module(mod)
+    return mod
+
+
+oracle = _load_oracle()
+
+GRID = dict(ds=5.0, dv=0.2)
+RTOL = 5e-4  # 0.05 %: issue 18, part 1
+
+
+# ------------------------------------------------------------------- profiles
+def _segment(name, length, grad, limit=None, curv=None, tunnels=None):
+    """A Segment with a Profile: grad [[start m, deg]], limit [[start m, m/s]], curv
+    [[start m, 1/r at start, 1/r at end]], tunnels [[start m, end m, cross section m^2]]."""
+    prof = Profile(float(length), np.asarray(grad, dtype=float),
+                   np.asarray([[0.0, np.inf]] if limit is None else limit, dtype=float),
+                   np.asarray([[0.0, 0.0, 0.0]] if curv is None else curv, dtype=float),
+                   np.asarray(np.zeros((0, 3)) if tunnels is None else tunnels, dtype=float))
+    low = prof.min_speed_limit()
+    return Segment(name, "end", float(length), prof.mean_gradient_deg(), 0, "forward",
+                   None if math.isinf(low) else low, prof)
+
+
+def _deg(permil):
+    return np.degrees(np.arctan(np.asarray(permil, dtype=float) / 1e3))
+
+
+def stepped_segment():
+    """1.2 km: gradient steps 0 / +20 / 0 / -25 / +5 permil at off-grid positions, a
+    400 m curve with 100 m clothoids, a 300 m tunnel, 50 km/h from 1050.5 m."""
+    g = np.array([[0.0, 0.0], [213.3, 20.0], [507.7, 0.0], [711.1, -25.0], [957.9, 5.0]])
+    curv = [[0.0, 0.0, 0.0], [251.3, 0.0, 1 / 400], [351.3, 1 / 400, 1 / 400],
+            [451.3, 1 / 400, 0.0], [551.3, 0.0, 0.0]]
+    return _segment("stepped", 1200.0, np.c_[g[:, 0], _deg(g[:, 1])],
+                    limit=[[0.0, np.inf], [1050.5, 50 * KMH]], curv=curv,
+                    tunnels=[[603.7, 903.7, 40.0]])
+
+
+def _sections(length, gradient_permil, step=1.0):
+    s = np.arange(0.0, length, step)
+    return np.c_[s, _deg(gradient_permil(s + 0.5 * step))]
+
+
+def hill_segment():
+    """1.5 km: a raised-cosine hill 15 m high over 1000 m from 250 m (slope up to
+    +/-47 permil), gradient sampled in 1 m sections."""
+    L, H, s0, W = 1500.0, 15.0, 250.0, 1000.0
+
+    def g(s):
+        inside = (s > s0) & (s < s0 + W)
+        return np.where(inside, 1e3 * 0.5 * H * 2 * np.pi / W * np.sin(2 * np.pi * (s - s0) / W),
+                        0.0)
+
+    return _segment("hill", L, _sections(L, g))
+
+
+def climb_level_descent_segment():
+    """2.4 km: level, a +20 permil climb, level, a -20 permil descent, level, every change of
+    gradient a 150 m raised-cosine transition (the shape of the classic climb-level-descent
+    test problem, scaled down), 1 m sections."""
+    knots = [(0, 0), (200, 0), (350, 20), (700, 20), (850, 0), (1350, 0), (1500, -20),
+             (1850, -20), (2000, 0), (2400, 0)]
+
+    def g(s):
+        out = np.zeros_like(s)
+        for (a, ga), (b, gb) in zip(knots[:-1], knots[1:], strict=True):
+            m = (s >= a) & (s < b)
+            out[m] = ga + (gb - ga) * 0.5 * (1 - np.cos(np.pi * (s[m] - a) / (b - a)))
+        return out
+
+    return _segment("climb-level-descent", 2400.0, _sections(2400.0, g))
+
+
+@functools.cache
+def _aalrt_line():
+    return aalrt.Line.aalrt()
+
+
+def _segment_of(name):
+    if name == "level":
+        return _aalrt_line().segment("Ayat-2", "Ayat-1")
+    if name == "descent":
+        return _aalrt_line().segment("Legehar", "Meskel square-1")
+    if name == "stepped":
+        return stepped_segment()
+    if name == "hill":
+        return hill_segment()
+    if name == "climb-level-descent":
+        return climb_level_descent_segment()
+    if name == "market-ridge":
+        line = aalrt.Line.from_file(data_dir() / "lines" / "example_ttobench.json")
+        return line.segment("Market", "Ridge")
+    raise KeyError(name)
+
+
+# running time [s] per profile: about 1.1 x the flat-out minimum (aalrt.driving.flat_out at
+# ds = 0.5 m: level 79.6 s (85 s, as in tests/test_driving.py), descent 63.4 s, stepped
+# 87.2 s, hill 103.3 s, climb-level-descent 147.2 s, market-ridge 72.8 s)
+TIMES = {"level": 85.0, "descent": 70.0, "stepped": 96.0, "hill": 114.0,
+         "climb-level-descent": 162.0, "market-ridge": 80.0}
+TUNNEL_FACTOR = {"stepped": 2.0}  # assumed, so that the tunnel force is not zero
+
+CASES = [("level", m, r) for m in ("physical", "constant") for r in (1.0, 0.0)] + [
+    ("descent", "physical", 0.0), ("descent", "constant", 1.0),
+    ("stepped", "physical", 1.0), ("stepped", "constant", 0.0),
+    ("hill", "physical", 0.0), ("hill", "constant", 1.0),
+    ("climb-level-descent", "physical", 1.0), ("climb-level-descent", "constant", 0.0),
+    ("market-ridge", "physical", 1.0), ("market-ridge", "physical", 0.0),
+]
+
+
+def _ids(case):
+    return f"{case[0]}-{case[1]}-r{case[2]:g}"
+
+
+def vehicle_for(profile, model):
+    v = aalrt.Vehicle.aalrt(regen_model=model)
+    if profile in TUNNEL_FACTOR:
+        v = dataclasses.replace(v, tunnel_factor=TUNNEL_FACTOR[profile])
+    return v
+
+
+@functools.cache
+def solved(profile, model, receptivity):
+    """(vehicle, segment, DP result, re-costed) of one case, computed once per session."""
+    v = vehicle_for(profile, model)
+    seg = _segment_of(profile)
+    res = aalrt.optimal_run(v, seg, TIMES[profile], receptivity=receptivity, **GRID)
+    return v, seg, res, oracle.recost(v, seg, res, receptivity)
+
+
+# ---------------------------------------------------------- the oracle's own checks
+def _rows(s, v):
+    """A steps-like frame of the path through nodes (s, v), v^2 linear in each row."""
+    import pandas as pd
+
+    return pd.DataFrame({"s_start": s[:-1], "s_end": s[1:], "v_start": v[:-1],
+                         "v_end": v[1:]})
+
+
+@pytest.mark.parametrize("model", ["physical", "constant"])
+@pytest.mark.parametrize("receptivity", [1.0, 0.0])
+def test_oracle_equals_the_package_physics_finely_integrated(model, receptivity):
+    """On a constant track the oracle and the package's own edge physics
+    (``aalrt.driving.edge_energy`` on sub-steps of <= 0.1 m, row by row) cost the DP's path
+    alike within 0.002 % of the traction supply energy (measured: <= 0.00025 %; the rest
+    is mean-speed against midpoint evaluation), and the running times are equal: where the
+    DP disagrees with the oracle on such a track, it is the DP's coarser quadrature."""
+    from aalrt.driving import edge_energy
+    from aalrt.physics.resistance import grade_resistance
+
+    v, seg, res, rc = solved("level", model, receptivity)
+    st = res.steps
+    s_a, s_b = st.s_start.to_numpy(), st.s_end.to_numpy()
+    v2a, v2b = st.v_start.to_numpy() ** 2, st.v_end.to_numpy() ** 2
+    n = np.maximum(np.ceil((s_b - s_a) / 0.1 - 1e-9).astype(int), 1)
+    k = np.repeat(np.arange(len(n)), n)  # row of each sub-step
+    q = np.arange(k.size) - np.repeat(np.cumsum(n) - n, n)  # its index within the row
+    f0, f1 = q / n[k], (q + 1) / n[k]
+    va = np.sqrt(np.maximum(v2a[k] + (v2b[k] - v2a[k]) * f0, 0.0))
+    vb = np.sqrt(np.maximum(v2a[k] + (v2b[k] - v2a[k]) * f1, 0.0))
+    g = seg.gradient_deg
+    e = edge_energy(v, va, vb, (s_b - s_a)[k] / n[k], g, float(grade_resistance(g, v)),
+                    receptivity, n_sub=1)
+    supply, used, dt = (float(e[key].sum()) for key in ("supply", "used", "dt"))
+    assert abs(rc.net_J - (supply - used)) <= 2e-5 * supply
+    assert rc.time_s == pytest.approx(dt, abs=1e-9)
+
+
+def test_oracle_frictionless_coast_over_a_hill_costs_nothing():
+    """No running resistance, effective mass 1.08 M: coasting over the raised-cosine hill,
+    0.5 M_ef v^2 + M g z is constant, so v^2 is linear in s on every 1 m section; the
+    oracle charges no traction and no braking (1e-9 of the potential energy), its grade
+    work is M g (z_end - z_start) = 0 and its time is the sum of 2 d / (v_a + v_b)."""
+    v = aalrt.Vehicle.aalrt(davis=(0.0, 0.0, 0.0), rotary_mass_coefficient=1.08)
+    seg = hill_segment()
+    prof = seg.profile
+    s = np.r_[prof.gradient[:, 0], seg.length_m]
+    dz = np.sin(np.radians(prof.gradient[:, 1])) * np.diff(s)
+    z = np.r_[0.0, np.cumsum(dz)]
+    v0 = 19.0
+    speed = np.sqrt(v0**2 - 2 * v.mass_kg * v.g * z / v.effective_mass_kg)
+    rc = oracle.recost(v, seg, _rows(s, speed), 1.0)
+    pe = v.mass_kg * v.g * z.max()  # 15 m of height
+    assert rc.traction_work_J < 1e-9 * pe
+    assert rc.electric_work_J + rc.friction_work_J < 1e-9 * pe
+    assert abs(rc.grade_work_J) < 1e-9 * pe
+    assert abs(rc.ledger_residual_J()) < 1e-9 * pe
+    t = float(np.sum(2 * np.diff(s) / (speed[:-1] + speed[1:])))
+    assert rc.time_s == pytest.approx(t, rel=1e-12)
+    # the same coast with a brake force of 1 kN: all of it electric, 0.7 of it regenerated
+    v2 = dataclasses.replace(v, regen_model="constant", aux_power_W=0.0)
+    speed2 = np.sqrt(v0**2 - 2 * (v.mass_kg * v.g * z + 1e3 * s) / v.effective_mass_kg)
+    rc2 = oracle.recost(v2, seg, _rows(s, speed2), 1.0)
+    assert rc2.electric_work_J == pytest.approx(1e3 * seg.length_m, rel=1e-9)
+    assert rc2.regen_J == pytest.approx(0.7e3 * seg.length_m, rel=1e-9)
+    assert rc2.traction_work_J < 1e-9 * pe
+
+
+def test_oracle_coast_under_every_resistance_needs_no_force():
+    """Coasting on the stepped profile (grade steps, clothoid curve, tunnel with factor 2):
+    the ODE d(v^2)/ds = -2 (R_b + R_g + R_c + R_t) / M_ef integrated section by section with
+    the package's force functions, sampled every 0.25 m (and at every breakpoint); the
+    oracle finds neither traction nor braking beyond 1e-4 of the resistance work (measured
+    3.3e-5 each, equal and opposite: each 0.25 m row is a chord of the curved v^2(s)), and
+    its running, grade, curve and tunnel work each equal the ODE's integrals
+    within 1e-5 (the oracle's forces are the package's)."""
+    from scipy.integrate import solve_ivp
+
+    from aalrt.physics.resistance import (
+        curve_resistance,
+        grade_resistance,
+        running_resistance,
+        tunnel_resistance,
+    )
+
+    v = dataclasses.replace(aalrt.Vehicle.aalrt(), tunnel_factor=2.0)
+    seg = stepped_segment()
+    m = v.effective_mass_kg
+
+    def forces(s, u):
+        speed = math.sqrt(max(u, 0.0))
+        return (float(running_resistance(speed, v)),
+                float(grade_resistance(seg.gradient_at(s), v)),
+                float(curve_resistance(seg.radius_at(s), v)),
+                float(tunnel_resistance(speed, v, seg.in_tunnel_at(s))))
+
+    def rhs(s, y):
+        f = forces(s, y[0])
+        return [-2 * sum(f) / m, *f]
+
+    bp = oracle._breakpoints(seg)
+    edges = np.r_[0.0, bp[(bp > 0) & (bp < seg.length_m)], seg.length_m]
+    nodes, u2 = [0.0], [19.0**2]
+    y = np.r_[19.0**2, 0.0, 0.0, 0.0, 0.0]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        # evaluate inside the section (the track lookups are right-continuous)
+        ss = np.linspace(a, b, max(int(math.ceil((b - a) / 0.25)), 1) + 1)
+        sol = solve_ivp(lambda s, yy, a=a, b=b: rhs(min(max(s, a + 1e-9), b - 1e-9), yy), (a, b), y,
+                        t_eval=ss, rtol=1e-11, atol=1e-9, method="DOP853")
+        nodes += list(ss[1:])
+        u2 += list(sol.y[0, 1:])
+        y = sol.y[:, -1]
+    work = y[1:]
+    s = np.asarray(nodes)
+    speed = np.sqrt(np.asarray(u2))
+    assert speed.min() > 5.0
+    rc = oracle.recost(v, seg, _rows(s, speed), 1.0)
+    total = float(work.sum())
+    assert rc.traction_work_J < 1e-4 * total
+    assert rc.electric_work_J + rc.friction_work_J < 1e-4 * total
+    for got, want in zip((rc.running_work_J, rc.grade_work_J, rc.curve_work_J,
+                          rc.tunnel_work_J), work, strict=True):
+        assert got == pytest.approx(want, rel=1e-5, abs=1e-5 * total)
+    assert rc.tunnel_work_J > 0.01 * total and rc.curve_work_J > 0.01 * total
+
+
+def test_oracle_hand_values():
+    """(a) Level, Davis (A, 0, 0), 0 -> 10 m/s at 0.5 m/s^2 over 100 m: traction work
+    (M_ef a + A) L, supply / eta_t, time 20 s. (b) Constant model (0.7), no resistance,
+    15 -> 10 m/s at 0.3 m/s^2 (electric brake not limiting): regen 0.7 M_ef a L; at
+    receptivity 0 only the 40 kW auxiliaries, for 16.67 s. (c) Physical model, holding
+    1.2 m/s on a -5 degree descent (fade-out zone): the electric brake gives its faded
+    adhesion limit, friction the rest; P_el = 0.85 F_e v - 10 kW; at receptivity 0
+    min(P_el, 40 kW)."""
+    from aalrt.physics.adhesion import adhesion_force
+
+    A = 700.0
+    v = aalrt.Vehicle.aalrt(davis=(A, 0.0, 0.0))
+    m = v.effective_mass_kg
+    level = Segment("a", "b", 100.0, 0.0, 0, "forward")
+    s = np.linspace(0.0, 100.0, 11)
+    rc = oracle.recost(v, level, _rows(s, np.sqrt(2 * 0.5 * s)), 1.0)
+    assert rc.traction_work_J == pytest.approx((m * 0.5 + A) * 100.0, rel=1e-12)
+    assert rc.traction_supply_J == pytest.approx((m * 0.5 + A) * 100.0 / 0.7, rel=1e-12)
+    assert rc.time_s == pytest.approx(20.0, rel=1e-12)
+    assert rc.regen_J == 0.0
+
+    v = aalrt.Vehicle.aalrt(davis=(0.0, 0.0, 0.0), regen_model="constant")
+    L = (15.0**2 - 10.0**2) / (2 * 0.3)
+    seg = Segment("a", "b", L, 0.0, 0, "forward")
+    s = np.linspace(0.0, L, 7)
+    speed = np.sqrt(15.0**2 - 2 * 0.3 * s)
+    for r, used in ((1.0, 0.7 * m * 0.3 * L), (0.0, 40e3 * 5.0 / 0.3)):
+        rc = oracle.recost(v, seg, _rows(s, speed), r)
+        assert rc.regen_J == pytest.approx(0.7 * m * 0.3 * L, rel=1e-12)
+        assert rc.used_J == pytest.approx(used, rel=1e-9)
+        assert rc.net_J == pytest.approx(-used, rel=1e-9)
+        assert rc.friction_work_J == 0.0
+
+    v = aalrt.Vehicle.aalrt()
+    grad, u = -5.0, 1.2
+    seg = Segment("a", "b", 30.0, grad, 0, "forward")
+    A_, B_, C_ = 691.891, 0.58910, 1.556599  # eq. 3.8 at rated load
+    f_b = v.mass_kg * v.g * math.sin(math.radians(5.0)) - (A_ + B_ * u + C_ * u * u)
+    fade = (u - 3 * KMH) / (5 * KMH)
+    f_e = min(f_b, fade * float(adhesion_force(u, grad, v)))
+    assert f_e < f_b  # the fade-out binds
+    p_el = 0.85 * f_e * u - 10e3
+    t = 30.0 / u
+    for r, used in ((1.0, p_el * t), (0.0, min(p_el, 40e3) * t)):
+        rc = oracle.recost(v, seg, _rows(np.array([0.0, 30.0]), np.array([u, u])), r)
+        assert rc.electric_work_J == pytest.approx(f_e * 30.0, rel=1e-9)
+        assert rc.friction_work_J == pytest.approx((f_b - f_e) * 30.0, rel=1e-9)
+        assert rc.regen_J == pytest.approx(p_el * t, rel=1e-9)
+        assert rc.used_J == pytest.approx(used, rel=1e-9)
+
+
+# ----------------------------------------------------------------- the DP, re-costed
+# Opt-in (AALRT_RECOST=1) until issue 18's costing lattice: every case now runs by default
+# (2-7 s each on 2 cores, solved once for the three tests below).
+DP_CASES = [pytest.param(c, id=_ids(c)) for c in CASES]
+
+
+@pytest.mark.parametrize("case", DP_CASES)
+def test_dp_energy_is_what_its_path_costs(case):
+    """The DP's net energy equals the re-costed net energy of its own path within 0.05 %
+    (normaliser: module docstring), and the running times agree to 1e-6 s."""
+    v, seg, res, rc = solved(*case)
+    rel, _ = oracle.relative_error(res.net_energy_J, res.traction_energy_J, rc.net_J)
+    assert rc.time_s == pytest.approx(res.time_s, abs=1e-6)
+    assert abs(rel) <= RTOL, (
+        f"{_ids(case)}: DP {res.net_energy_J / 1e6:.5f} MJ, re-costed {rc.net_J / 1e6:.5f} MJ "
+        f"({100 * rel:+.3f} %)")
+
+
+@pytest.mark.parametrize("case", DP_CASES)
+def test_dp_traction_and_regeneration_are_what_its_path_costs(case):
+    """The parts of the net energy agree too, each within 0.05 % of the same normaliser:
+    the traction supply energy and the regenerated energy used (an exact costing gets both
+    right, not only their difference)."""
+    v, seg, res, rc = solved(*case)
+    _, norm = oracle.relative_error(res.net_energy_J, res.traction_energy_J, rc.net_J)
+    d_tr = rc.traction_supply_J - res.traction_energy_J
+    d_used = rc.used_J - res.regen_used_J
+    assert abs(d_tr) <= RTOL * norm, f"{_ids(case)}: traction {d_tr / 1e3:+.1f} kJ"
+    assert abs(d_used) <= RTOL * norm, f"{_ids(case)}: regeneration used {d_used / 1e3:+.1f} kJ"
+
+
+@pytest.mark.parametrize("case", DP_CASES)
+def test_dp_path_respects_speed_and_rate_limits(case):
+    """Along the whole path (every 0.1 m): speed <= the local limit and the line speed,
+    acceleration under traction <= accel_limit, deceleration <= decel_limit; the mechanical
+    ledger of the re-costing closes."""
+    v, seg, res, rc = solved(*case)
+    lim = rc.limits
+    assert lim["speed_over_limit"] <= 1e-6
+    assert lim["accel_over_limit"] <= 1e-9
+    assert lim["decel_over_limit"] <= 1e-9
+    assert abs(rc.ledger_residual_J()) <= 1e-9 * rc.traction_work_J
+
+
+def _table():
+    rows = []
+    for case in CASES:
+        v, seg, res, rc = solved(*case)
+        rel, norm = oracle.relative_error(res.net_energy_J, res.traction_energy_J, rc.net_J)
+        rows.append(dict(case=_ids(case), dp_net_MJ=res.net_energy_J / 1e6,
+                         recost_net_MJ=rc.net_J / 1e6, diff_pct=100 * rel,
+                         norm_MJ=norm / 1e6,
+                         d_traction_kJ=(rc.traction_supply_J - res.traction_energy_J) / 1e3,
+                         d_regen_kJ=(rc.regen_J - res.regen_energy_J) / 1e3,
+                         d_used_kJ=(rc.used_J - res.regen_used_J) / 1e3,
+                         tunnel_kJ=rc.tunnel_work_J / 1e3,
+                         dt_s=rc.time_s - res.time_s, time_s=res.time_s,
+                         trac_over_effort_pct=100 * rc.limits["traction_over_effort"]))
+    return rows
+
+
+if __name__ == "__main__":
+    import pandas as pd
+
+    pd.set_option("display.width", 250)
+    print(pd.DataFrame(_table()).to_string(index=False, float_format=lambda x: f"{x:.5g}"))

@@ -110,16 +110,14 @@ an instant onset too.
 
 from . import edge, envelope, graph, kernel, nlp, result, run, search, track
 from .edge import N_LOW, N_SUB, V_LOW, edge_energy
-from .envelope import flat_out
+from .envelope import GRID_M, flat_out, speed_envelope
 from .graph import DV_FINE, DV_SUB, DV_SUB_HIGH, MERGE_STEPS, REALISATIONS
 from .nlp import optimal_run_nlp
 from .result import REGIMES, DrivingResult
 from .run import (
     ACCEL_LIMIT,
-    GRID_M,
     RunResult,
     acceleration_phase,
-    approach_envelope,
     peak_speed,
     simulate_run,
 )
@@ -153,7 +151,6 @@ __all__ = [
     "RunResult",
     "V_LOW",
     "acceleration_phase",
-    "approach_envelope",
     "edge",
     "edge_energy",
     "envelope",
@@ -171,5 +168,6 @@ __all__ = [
     "run",
     "search",
     "simulate_run",
+    "speed_envelope",
     "track",
 ]

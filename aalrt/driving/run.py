@@ -49,7 +49,8 @@ A Table A.1 run is the constant case above, unchanged. A run whose gradient, spe
 curves and tunnels vary along it is driven in two parts that divide the work:
 
 * **The approach** (departure to the start of the final braking) in the *position domain*
-  on a grid of about 1 m: the fastest run the limits allow (:func:`approach_envelope`) --
+  on a grid of about 1 m: the fastest run the limits allow (:func:`aalrt.driving.envelope.speed_envelope`, the
+  envelope :func:`aalrt.driving.flat_out` drives too) --
   traction at the tractive-effort and acceleration limits (holding its speed where the net
   acceleration on a climb falls below ``min_accel``, as in the constant case), cruising at
   the speed limit where the train is, braking at the service rate (``decel_limit``/1.02)
@@ -95,26 +96,15 @@ from ..io.line import Segment
 from ..io.vehicle import Vehicle
 from ..physics.blending import electric_brake_limit, regen_power
 from ..physics.resistance import (
-    curve_resistance,
     davis_coefficients,
     grade_resistance,
     running_resistance,
 )
 from ..physics.traction import balancing_speed, tractive_effort
+from .envelope import _accel_limit, speed_envelope
 
 ACCEL_LIMIT = 1.0  # m/s^2, the AALRT vehicle's assumed limit (not in the thesis); see
 # Vehicle.accel_limit, which every function here uses unless given accel_limit=
-GRID_M = 1.0  # target cell length of the position grid of a profiled run's approach [m]
-
-
-def _accel_limit(vehicle: Vehicle, accel_limit) -> float:
-    """``accel_limit``, or the vehicle's own when ``None``; checked > 0. [m/s^2]"""
-    from .._validation import check_nonnegative
-
-    value = vehicle.accel_limit if accel_limit is None else accel_limit
-    return float(check_nonnegative("accel_limit", value, allow_zero=False))
-
-
 def acceleration_phase(vehicle: Vehicle, gradient_deg: float, v_peak: float,
                        accel_limit: float | None = None, dv: float = 0.05) -> pd.DataFrame:
     """Steps of the acceleration from rest to ``v_peak`` at the traction limit, capped by
@@ -462,106 +452,6 @@ def _check_holding(vehicle: Vehicle, gradient_deg: float, v: float, where: str,
             f"speed")
 
 
-# ------------------------------------------------------------ runs with a track profile
-def approach_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None = None,
-                      cell_m: float = GRID_M, min_accel: float = 0.05) -> pd.DataFrame:
-    """The fastest standstill-to-standstill run the limits allow, on a position grid.
-
-    Forward: traction at min(tractive effort (eq. 2.42), M_ef ``accel_limit`` + resistance),
-    capped by the speed limit where the train is and the line speed; where the net
-    acceleration on a climb falls below ``min_accel`` the train holds its speed (as
-    :func:`peak_speed` does in the constant case: a balancing speed is approached only
-    asymptotically), and where traction cannot hold it the speed falls; backward: braking at
-    ``decel_limit``/1.02 ahead of every lower limit and into the stop (for a vehicle
-    whose friction brake is limited, ``friction_force_N``, at most the brakes' capacity
-    there: electric limit + friction_force_N + resistance, over M_ef, /1.02); the traction
-    is capped by ``accel_limit`` (``vehicle.accel_limit`` by default). Per cell the
-    gradient, curve resistance (:func:`aalrt.physics.resistance.curve_resistance`) and tunnel
-    resistance (:func:`aalrt.physics.resistance.tunnel_resistance`) of its midpoint apply.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per node: ``s`` [m] and ``v`` [m/s], plus per-cell columns (the cell
-        that *starts* at the node; NaN on the last node) ``gradient_deg``,
-        ``grade_force``, ``curve_force`` [N], ``in_tunnel``.
-
-    Raises
-    ------
-    ValueError
-        Where even full traction cannot keep the train moving (naming the position).
-    """
-    accel_limit = _accel_limit(vehicle, accel_limit)
-    L = segment.length_m
-    n = max(int(np.ceil(L / cell_m)), 20)
-    s = np.linspace(0.0, L, n + 1)
-    h = L / n
-    mid = 0.5 * (s[:-1] + s[1:])
-    grad = np.asarray(segment.gradient_at(mid), dtype=float)
-    rg = np.asarray(grade_resistance(grad, vehicle), dtype=float)
-    rc = np.asarray(curve_resistance(segment.radius_at(mid), vehicle), dtype=float)
-    tunnel = np.asarray(segment.in_tunnel_at(mid), dtype=bool)
-    cap_cell = np.minimum(segment.speed_limit_at(s[:-1], vehicle),
-                          segment.speed_limit_at(np.maximum(s[1:] - 1e-6, 0), vehicle))
-    cap_cell = np.minimum(cap_cell, vehicle.line_speed)
-    cap = np.minimum(np.r_[cap_cell[0], cap_cell], np.r_[cap_cell, cap_cell[-1]])
-    A, B, C = davis_coefficients(vehicle)
-    c_cell = C * np.where(tunnel, vehicle.tunnel_factor, 1.0)
-    m = vehicle.effective_mass_kg
-    a_b = vehicle.decel_limit / BRAKE_MARGIN
-    vb = np.empty(n + 1)
-    vb[n] = 0.0
-    if vehicle.friction_force_N is None:
-        for i in range(n - 1, -1, -1):
-            vb[i] = min(cap[i], np.sqrt(vb[i + 1] ** 2 + 2 * a_b * h))
-    else:  # the brakes' capacity at the cell's mean speed (predictor-corrector)
-        A0, B0, C0 = davis_coefficients(vehicle)
-
-        def a_cap(vm, i):
-            f = float(electric_brake_limit(vm, grad[i], vehicle)) + vehicle.friction_force_N
-            r = A0 + B0 * vm + C0 * (vehicle.tunnel_factor if tunnel[i] else 1.0) * vm * vm
-            return min(vehicle.decel_limit, (f + r + rg[i] + rc[i]) / m) / BRAKE_MARGIN
-
-        for i in range(n - 1, -1, -1):
-            a1 = a_cap(vb[i + 1], i)
-            if a1 <= 0:
-                raise ValueError(f"{segment.label}: at s = {s[i]:.0f} m ({grad[i]:+.3f} deg) "
-                                 f"the brakes (electric limit + friction_force_N "
-                                 f"{vehicle.friction_force_N:g} N) cannot slow the train")
-            v1 = np.sqrt(vb[i + 1] ** 2 + 2 * a1 * h)
-            a2 = min(a1, a_cap(0.5 * (vb[i + 1] + v1), i), a_cap(v1, i))
-            vb[i] = min(cap[i], np.sqrt(vb[i + 1] ** 2 + 2 * max(a2, 0.0) * h))
-    # tractive effort tables, one per distinct gradient (exact at 0.005 m/s spacing)
-    vgrid = np.linspace(0.0, float(cap.max()) + 1.0, int((cap.max() + 1.0) / 0.005) + 2)
-    grads, gi = np.unique(grad, return_inverse=True)
-    ft = {k: np.asarray(tractive_effort(vgrid, g, vehicle), dtype=float)
-          for k, g in enumerate(grads)}
-    vf = np.empty(n + 1)
-    vf[0] = 0.0
-    for i in range(n):
-        table, r_fixed, c = ft[gi[i]], rg[i] + rc[i], c_cell[i]
-        v = vf[i]
-
-        def acc(vm, table=table, r_fixed=r_fixed, c=c):
-            f = float(np.interp(vm, vgrid, table))
-            return min(accel_limit, (f - A - B * vm - c * vm * vm - r_fixed) / m)
-
-        a1 = acc(v)
-        ve = np.sqrt(max(v * v + 2 * a1 * h, 0.0))
-        a2 = acc(0.5 * (v + ve))
-        if v > 0 and 0 <= a2 < min_accel:
-            a2 = 0.0  # hold the speed on the climb
-        ve2 = v * v + 2 * a2 * h
-        if ve2 <= 0 and vb[i + 1] > 0:
-            raise ValueError(f"{segment.label}: the vehicle stalls at s = {s[i]:.0f} m "
-                             f"({grad[i]:+.3f} deg): full traction cannot keep it moving")
-        vf[i + 1] = min(np.sqrt(max(ve2, 0.0)), vb[i + 1])
-    nan = np.nan
-    return pd.DataFrame({"s": s, "v": vf, "gradient_deg": np.r_[grad, nan],
-                         "grade_force": np.r_[rg, nan], "curve_force": np.r_[rc, nan],
-                         "in_tunnel": np.r_[tunnel, False], "c_davis": np.r_[c_cell, nan]})
-
-
 def _cells(vehicle: Vehicle, env: pd.DataFrame, i0: int, extra_m: float) -> pd.DataFrame:
     """Force and energy of the approach's cells 0..i0-1 plus ``extra_m`` of cruise. [SI]"""
     s, v = env.s.to_numpy(), env.v.to_numpy()
@@ -609,7 +499,7 @@ def _simulate_profiled(vehicle: Vehicle, segment: Segment, braking: str, accel_l
                        **solve_options) -> RunResult:
     """simulate_run for a segment with a track profile (module docstring, second part)."""
     L = segment.length_m
-    env = approach_envelope(vehicle, segment, accel_limit, min_accel=min_accel)
+    env = speed_envelope(vehicle, segment, accel_limit, min_accel=min_accel)
     s, v = env.s.to_numpy(), env.v.to_numpy()
     n = len(v) - 1
     i_b = n

@@ -57,8 +57,9 @@ def set_style(hidpi: bool = True) -> None:
             set_matplotlib_formats("retina")
 
 
-def _ax(ax, figsize=None):
-    return ax if ax is not None else plt.subplots(figsize=figsize)[1]
+def _ax(ax, figsize=None, **subplots_kw):
+    """``ax``, or the axes of a new figure of ``figsize`` (``subplots_kw`` to plt.subplots)."""
+    return ax if ax is not None else plt.subplots(figsize=figsize, **subplots_kw)[1]
 
 
 def check_figure_size(fig, max_height_px: float = MAX_HEIGHT_PX) -> None:

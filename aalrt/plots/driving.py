@@ -1,25 +1,19 @@
 """Figures of optimal driving (notebook 09): regime chart, fronts, where the saving comes from.
 
-Kept apart from :mod:`aalrt.plots`; each function draws on a given or new axes and returns it.
+Each function draws on a given or new axes and returns it (all importable from :mod:`aalrt.plots`).
 """
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from ..driving.result import REGIMES
+from .base import _ax
 
 REGIME_COLORS = {"traction": "#d62728", "hold": "#7f7f7f", "coast": "#2ca02c",
                  "electric": "#1f77b4", "friction": "#ff7f0e"}
 REGIME_LABELS = {"traction": "traction", "hold": "speed holding", "coast": "coasting",
                  "electric": "electric braking", "friction": "electric + friction braking"}
-
-
-def _ax(ax, figsize=(9, 4)):
-    if ax is None:
-        _, ax = plt.subplots(figsize=figsize, constrained_layout=True)
-    return ax
 
 
 def regime_chart(result, ax=None, baseline=None, title: str | None = None):
@@ -31,7 +25,7 @@ def regime_chart(result, ax=None, baseline=None, title: str | None = None):
     baseline : aalrt.driving.run.RunResult or DrivingResult, optional
         Drawn as a thin dashed grey line (e.g. thesis-style CBR driving).
     """
-    ax = _ax(ax)
+    ax = _ax(ax, (9, 4), constrained_layout=True)
     st = result.steps
     if baseline is not None:
         prof = baseline.profile
@@ -69,7 +63,7 @@ def front_plot(fronts: dict, ax=None, points: dict | None = None):
     fronts : dict of label -> DataFrame with ``time_s`` and ``net_MJ``
     points : dict of label -> (time_s, net_MJ), optional
     """
-    ax = _ax(ax, (8, 4.2))
+    ax = _ax(ax, (8, 4.2), constrained_layout=True)
     for label, df in fronts.items():
         ax.plot(df.time_s, df.net_MJ, marker="o", ms=3, label=label)
     markers = iter("s^Dvx*")
@@ -89,7 +83,7 @@ def saving_bars(table, ax=None):
     ``table`` has one row per strategy, columns ``label``, ``traction_MJ``, ``regen_MJ`` and
     ``net_MJ``.
     """
-    ax = _ax(ax, (8, 4))
+    ax = _ax(ax, (8, 4), constrained_layout=True)
     x = np.arange(len(table))
     w = 0.27
     ax.bar(x - w, table.traction_MJ, w, label="traction supply E_trac", color="#d62728")
@@ -105,7 +99,7 @@ def saving_bars(table, ax=None):
 
 def distances_plot(table, x: str, ax=None, xlabel: str | None = None):
     """Coasting and braking distance against a column ``x`` of ``table``. [m]"""
-    ax = _ax(ax, (7, 3.8))
+    ax = _ax(ax, (7, 3.8), constrained_layout=True)
     ax.plot(table[x], table.coasting_m, marker="o", color=REGIME_COLORS["coast"],
             label="coasting distance")
     ax.plot(table[x], table.braking_m, marker="s", color=REGIME_COLORS["electric"],

@@ -91,8 +91,7 @@ def _run_cells(trace, depart, dt, n, aux_W, chainage0, sign, network, sections):
     m1 = int(np.ceil((depart + trace.duration) / dt))
     edges = dt * np.arange(m0, m1 + 1)
     tau = edges - depart
-    e = np.interp(tau, trace.t, trace.traction_J) - np.interp(tau, trace.t, trace.regen_J)
-    e = np.diff(e) + aux_W * np.diff(np.clip(tau, 0, trace.duration))
+    e = trace.net_energy_in(tau, aux_W)
     mid = 0.5 * (tau[:-1] + tau[1:])
     x = chainage0 + sign * np.interp(mid, trace.t, trace.s)
     sec = section_index(x, network, sections)

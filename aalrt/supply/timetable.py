@@ -70,6 +70,14 @@ class RunTrace:
     def length(self) -> float:
         return float(self.s[-1])
 
+    def net_energy_in(self, edges_s, aux_power_W: float = 0.0) -> np.ndarray:
+        """Net energy drawn in each interval between ``edges_s`` (time since departure):
+        traction - regeneration, linear between the trace's knots, plus the auxiliaries over
+        the part of the interval the run lasts; negative where the train offers energy. [J]"""
+        tau = np.asarray(edges_s, dtype=float)
+        e = np.interp(tau, self.t, self.traction_J) - np.interp(tau, self.t, self.regen_J)
+        return np.diff(e) + aux_power_W * np.diff(np.clip(tau, 0.0, self.duration))
+
     @classmethod
     def from_profile(cls, label: str, profile: pd.DataFrame) -> RunTrace:
         """From a :attr:`aalrt.driving.run.RunResult.profile` (a row: power over the step ending at t)."""
@@ -633,13 +641,9 @@ def dt_error(profiles: LineProfiles, dt: float) -> float:
     aux = profiles.aux_power_W
     for d in DIRECTIONS:
         for r in profiles.runs[d]:
-            ddt = np.diff(r.t)
-            e = np.diff(r.traction_J) - np.diff(r.regen_J) + aux * ddt
-            exact += np.maximum(-e, 0.0).sum()
+            exact += np.maximum(-r.net_energy_in(r.t, aux), 0.0).sum()
             edges = np.r_[np.arange(0.0, r.duration, dt), r.duration]
-            eg = (np.diff(np.interp(edges, r.t, r.traction_J))
-                  - np.diff(np.interp(edges, r.t, r.regen_J)) + aux * np.diff(edges))
-            grid += np.maximum(-eg, 0.0).sum()
+            grid += np.maximum(-r.net_energy_in(edges, aux), 0.0).sum()
     return float(1.0 - grid / exact) if exact > 0 else 0.0
 
 

@@ -227,8 +227,19 @@ def notebook_hash(path: Path | None = None) -> str:
     return h.hexdigest()[:16]
 
 
+_FILE_HASHES: dict[tuple, str] = {}
+
+
 def _file_hash(path: str) -> str:
-    return _sha256(Path(path))[:16] if path else ""
+    """First 16 hex digits of the file's SHA-256, computed once per file version (path,
+    size and modification time) in each process."""
+    if not path:
+        return ""
+    st = Path(path).stat()
+    key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _FILE_HASHES:
+        _FILE_HASHES[key] = _sha256(Path(path))[:16]
+    return _FILE_HASHES[key]
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -347,6 +358,11 @@ def _check_params(p: dict, where: str) -> dict:
 
 def _jobs(runs, params: dict) -> list[dict]:
     """One validated parameter dict per distinct run (canonical station names)."""
+    return _plan(runs, params)[2]
+
+
+def _plan(runs, params: dict) -> tuple[dict, Line, list[dict]]:
+    """The batch's validated parameters, its line (read once) and its jobs (:func:`_jobs`)."""
     if runs is not None and not isinstance(runs, (list, tuple)):
         raise TypeError(f"runs must be a list of dicts with from_station and to_station, "
                         f"got {type(runs).__name__}")
@@ -389,7 +405,7 @@ def _jobs(runs, params: dict) -> list[dict]:
             continue  # the same run under another spelling: run it once
         seen[key] = job
         jobs.append(job)
-    return jobs
+    return base, line, jobs
 
 
 # ------------------------------------------------------------------ one run
@@ -400,8 +416,9 @@ def _cache_key(params: dict, stamp: str, nb_hash: str) -> dict:
 
 
 def is_up_to_date(params: dict, run_dir: str | Path, stamp: str | None = None,
-                  nb_hash: str | None = None) -> bool:
-    """Whether the run's results in ``run_dir`` were computed with exactly these inputs."""
+                  nb_hash: str | None = None, key: dict | None = None) -> bool:
+    """Whether the run's results in ``run_dir`` were computed with exactly these inputs
+    (``key``: the run's cache key when the caller has it, :func:`_cache_key`)."""
     run_dir = Path(run_dir)
     name = _run_name(params)
     nb_out, csv_out, meta = (run_dir / f"{name}.ipynb", run_dir / f"{name}.csv",
@@ -412,7 +429,8 @@ def is_up_to_date(params: dict, run_dir: str | Path, stamp: str | None = None,
         saved = json.loads(meta.read_text())
     except (OSError, ValueError):
         return False
-    key = _cache_key(params, stamp or source_hash(), nb_hash or notebook_hash())
+    if key is None:
+        key = _cache_key(params, stamp or source_hash(), nb_hash or notebook_hash())
     return (saved.get("key") == key and saved.get("csv_sha256") == _sha256(csv_out)
             and saved.get("notebook_sha256") == _sha256(nb_out))
 
@@ -456,7 +474,7 @@ def _execute_one(params: dict, out_dir: str, stamp: str, nb_hash: str, force: bo
     if (out_dir / CANCEL_NAME).exists():  # Ctrl-C reached the batch after this was queued
         return dict(record, status="interrupted", error="cancelled before it started (Ctrl-C)",
                     seconds=0.0)
-    if not force and is_up_to_date(params, out_dir, stamp, nb_hash):
+    if not force and is_up_to_date(params, out_dir, stamp, nb_hash, key=key):
         return dict(record, status="skipped (up to date)", error="", seconds=0.0,
                     computed=_computed(meta))
     t = time.perf_counter()
@@ -770,9 +788,7 @@ def run_batch(runs: list[dict] | None = None, out_dir: str | Path | None = None,
     if executor is not None and not isinstance(executor, Executor):
         raise TypeError(f"executor must be a concurrent.futures.Executor, got "
                         f"{type(executor).__name__}")
-    jobs = _jobs(runs, params)
-    base = _check_params(dict(DEFAULTS, **params), "run_batch")
-    line = load_line(base["line_file"])
+    base, line, jobs = _plan(runs, params)
     if out_dir is None:
         out_dir = ROOT / "results" / results_id(base["line_file"], base["vehicle_file"])
     out_dir = Path(out_dir)

@@ -515,3 +515,17 @@ def test_results_folders_of_other_configurations():
     assert batch.results_id("data/lines/example_ttobench.json") == "example_ttobench"
     assert batch.results_id("", "my train.yaml") == "aalrt__my-train"
     assert batch.results_id("x/line.csv", "t.json") == "line__t"
+
+
+def test_an_input_file_is_hashed_once_per_version(tmp_path, monkeypatch):
+    """The cache key of every run hashes the line and vehicle files: once per file version
+    (issue 21: the batch hashed them twice per run), again after the file changes."""
+    f = tmp_path / "line.csv"
+    f.write_text("a")
+    calls = []
+    real = batch._sha256
+    monkeypatch.setattr(batch, "_sha256", lambda p: calls.append(p) or real(p))
+    h1 = batch._file_hash(str(f))
+    assert batch._file_hash(str(f)) == h1 and len(calls) == 1
+    f.write_text("bb")
+    assert batch._file_hash(str(f)) != h1 and len(calls) == 2

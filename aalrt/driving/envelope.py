@@ -121,7 +121,11 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
     ft = {k: np.asarray(tractive_effort(vgrid, g, vehicle), dtype=float)
           for k, g in enumerate(grads)}
     vf = np.empty(n + 1)
-    vf[0] = min(float(v_start), vb[0])
+    if float(v_start) > vb[0] + 1e-9:
+        raise ValueError(f"{segment.label}: v_start={v_start!r} m/s is too fast for this run: "
+                         f"full braking can slow the train to v_end={v_end!r} m/s (and under "
+                         f"every lower limit) from at most {vb[0]:.4g} m/s")
+    vf[0] = float(v_start)
     for i in range(n):
         table, r_fixed, c = ft[gi[i]], rg[i] + rc[i], c_cell[i]
         v = vf[i]
@@ -140,6 +144,10 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
             raise ValueError(f"{segment.label}: the vehicle stalls at s = {s[i]:.0f} m "
                              f"({grad[i]:+.3f} deg): full traction cannot keep it moving")
         vf[i + 1] = min(np.sqrt(max(ve2, 0.0)), vb[i + 1])
+    if vf[n] < float(v_end) - 1e-6:
+        raise ValueError(f"{segment.label}: v_end={v_end!r} m/s cannot be reached: full "
+                         f"traction from v_start={v_start!r} m/s reaches {vf[n]:.4g} m/s by the "
+                         f"end ({L:g} m)")
     nan = np.nan
     return pd.DataFrame({"s": s, "v": vf, "gradient_deg": np.r_[grad, nan],
                          "grade_force": np.r_[rg, nan], "curve_force": np.r_[rc, nan],

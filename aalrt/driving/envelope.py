@@ -15,7 +15,7 @@ from ..physics.resistance import curve_resistance, davis_coefficients, grade_res
 from ..physics.traction import tractive_effort
 from .edge import edge_energy
 from .result import DrivingResult, _steps_frame
-from .search import _check_inputs
+from .search import _check_boundary, _check_inputs
 
 GRID_M = 1.0  # target cell length of the position grid of a profiled run's approach [m]
 
@@ -47,8 +47,8 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
     asymptotically), and where traction cannot hold it the speed falls; backward: braking at
     ``decel_limit``/``brake_margin`` ahead of every lower limit and into the stop (for a vehicle
     whose friction brake is limited, ``friction_force_N``, at most the brakes' capacity
-    there: electric limit + friction_force_N + resistance, over M_ef, /``brake_margin``); the traction
-    is capped by ``accel_limit`` (``vehicle.accel_limit`` by default). Per cell the
+    there: electric limit + friction_force_N + resistance, over M_ef, /``brake_margin``);
+    the traction is capped by ``accel_limit`` (``vehicle.accel_limit`` by default). Per cell the
     gradient, curve resistance (:func:`aalrt.physics.resistance.curve_resistance`) and tunnel
     resistance (:func:`aalrt.physics.resistance.tunnel_resistance`) of its midpoint apply.
 
@@ -121,10 +121,12 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
     ft = {k: np.asarray(tractive_effort(vgrid, g, vehicle), dtype=float)
           for k, g in enumerate(grads)}
     vf = np.empty(n + 1)
-    if float(v_start) > vb[0] + 1e-9:
-        raise ValueError(f"{segment.label}: v_start={v_start!r} m/s is too fast for this run: "
-                         f"full braking can slow the train to v_end={v_end!r} m/s (and under "
-                         f"every lower limit) from at most {vb[0]:.4g} m/s")
+    if float(v_start) > vb[0] + 1e-6:
+        raise ValueError(f"v_start={float(v_start):g} m/s is too fast for run {segment.label}: "
+                         f"braking at decel_limit={vehicle.decel_limit:g} m/s^2 (/ "
+                         f"{brake_margin:g}) into v_end={float(v_end):g} m/s (and the lower "
+                         f"speed limits on the way) allows at most {vb[0]:.4g} m/s at the "
+                         f"start; v_start must lie in [0, {vb[0]:.4g}] m/s here")
     vf[0] = float(v_start)
     for i in range(n):
         table, r_fixed, c = ft[gi[i]], rg[i] + rc[i], c_cell[i]
@@ -145,9 +147,10 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
                              f"({grad[i]:+.3f} deg): full traction cannot keep it moving")
         vf[i + 1] = min(np.sqrt(max(ve2, 0.0)), vb[i + 1])
     if vf[n] < float(v_end) - 1e-6:
-        raise ValueError(f"{segment.label}: v_end={v_end!r} m/s cannot be reached: full "
-                         f"traction from v_start={v_start!r} m/s reaches {vf[n]:.4g} m/s by the "
-                         f"end ({L:g} m)")
+        raise ValueError(f"v_end={float(v_end):g} m/s cannot be reached on run {segment.label}: "
+                         f"full traction from v_start={float(v_start):g} m/s reaches "
+                         f"{vf[n]:.4g} m/s by its end ({L:g} m); v_end must lie in "
+                         f"[0, {vf[n]:.4g}] m/s here")
     nan = np.nan
     return pd.DataFrame({"s": s, "v": vf, "gradient_deg": np.r_[grad, nan],
                          "grade_force": np.r_[rg, nan], "curve_force": np.r_[rc, nan],
@@ -155,7 +158,7 @@ def speed_envelope(vehicle: Vehicle, segment: Segment, accel_limit: float | None
 
 
 def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
-             ds: float = 0.1) -> DrivingResult:
+             ds: float = 0.1, *, v_start: float = 0.0, v_end: float = 0.0) -> DrivingResult:
     """Flat-out driving off the grid: the minimum running time. [s]
 
     The run along :func:`speed_envelope` at the limits themselves (no service margin on the
@@ -164,10 +167,19 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
     friction brake gives less) into the stop and ahead of every lower limit, on a grid of
     ``ds``, each step costed by :func:`aalrt.driving.edge.edge_energy` on its own track
     (gradient, curve and tunnel).
+
+    ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
+    default), used as given (no grid). Refused (ValueError naming the value and the allowed
+    range) outside [0, min(line speed, speed limit there)], and where the run cannot join
+    them: ``v_end`` above what full traction from ``v_start`` reaches by the end, or
+    ``v_start`` above what full braking can slow to ``v_end`` (and to the lower limits on
+    the way).
     """
     r = _check_inputs(vehicle, segment, receptivity, ds, 0.05, None, None)
+    _check_boundary(vehicle, segment, v_start, v_end)
+    v_start, v_end = float(v_start), float(v_end)
     env = speed_envelope(vehicle, segment, vehicle.accel_limit, cell_m=ds, min_accel=0.0,
-                         brake_margin=1.0)
+                         brake_margin=1.0, v_start=v_start, v_end=v_end)
     s, v = env.s.to_numpy(), env.v.to_numpy()
     h = float(s[1] - s[0])
     grad = env.gradient_deg.to_numpy()[:-1]
@@ -176,4 +188,5 @@ def flat_out(vehicle: Vehicle, segment: Segment, receptivity: float = 1.0,
     e = edge_energy(vehicle, v[:-1], v[1:], np.full(len(grad), h), grad, tf, r,
                     tunnel_fraction=tunnel)
     steps = _steps_frame(vehicle, e, s[:-1], s[1:], v[:-1], v[1:], h, 0.05)
-    return DrivingResult(segment, vehicle, "flat-out", steps, r, dict(ds_m=h))
+    return DrivingResult(segment, vehicle, "flat-out", steps, r,
+                         dict(ds_m=h, v_start_m_s=v_start, v_end_m_s=v_end))

@@ -47,9 +47,9 @@ def test_boundary_speeds(run):
     with pytest.raises(ValueError, match=r"v_start must lie in \[0, .*got 99"):
         speed_envelope(veh, run, v_start=99.0)
     short = aalrt.Segment("A", "B", 50.0, 0.0, 0, "forward")
-    with pytest.raises(ValueError, match=r"v_start=15.0 m/s is too fast for this run"):
+    with pytest.raises(ValueError, match=r"v_start=15 m/s is too fast for run A -> B"):
         speed_envelope(veh, short, v_start=15.0)
-    with pytest.raises(ValueError, match=r"v_end=15.0 m/s cannot be reached"):
+    with pytest.raises(ValueError, match=r"v_end=15 m/s cannot be reached on run A -> B"):
         speed_envelope(veh, short, v_end=15.0)
     with pytest.raises(ValueError, match="brake_margin must be >= 1"):
         speed_envelope(veh, run, brake_margin=0.5)

@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 def main(n: int = 10, limit_s: float = 900.0) -> pd.DataFrame:
     rows = []
     with tempfile.TemporaryDirectory(prefix="aalrt-hang-") as out:
-        cmd = [sys.executable, "-m", "aalrt.workbook.batch", "--seeds", "1", "--run", "Ayat-2:Ayat-1",
-               "--force", "--workers", "1", "--out", out]
+        cmd = [sys.executable, "-m", "aalrt.workbook.batch", "--seeds", "1", "--run",
+               "Ayat-2:Ayat-1", "--force", "--workers", "1", "--out", out]
         for i in range(n):
             t = time.perf_counter()
             proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True,

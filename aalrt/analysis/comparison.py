@@ -83,7 +83,8 @@ def line_comparison(vehicle: Vehicle | None = None, line=None, factors=(1.0, 1.0
 def trip_totals(table: pd.DataFrame) -> pd.DataFrame:
     """Whole end-to-end trips per direction and strategy from :func:`line_comparison`, with
     ``extra_time_s`` and ``net_saving_MJ`` against ``"cbr"`` (the input of
-    :func:`aalrt.analysis.tradeoff.annual_estimate`; summed by :func:`aalrt.analysis.tradeoff.sum_trips`).
+    :func:`aalrt.analysis.tradeoff.annual_estimate`; summed by
+    :func:`aalrt.analysis.tradeoff.sum_trips`).
     :func:`compare_run`'s runs are all from standstill to standstill (its CBR baseline has no
     boundary speeds), so the trips' kinetic energy is zero at both ends; a table of
     :meth:`DrivingResult.summary` rows of runs entered or left at speed carries

@@ -12,8 +12,9 @@ each the nearest speed of the grid) in a running time T, minimising
 where W_traction is the traction work at the wheels, eta_t the vehicle's
 ``transfer_efficiency`` (eq. 2.41: the wheels get eta_t of the supply's power), E_el the
 electrical energy the traction chain delivers while braking
-(:func:`aalrt.physics.blending.regen_power` of the vehicle's ``regen_model``), of which the auxiliary
-load takes its share first (:func:`aalrt.physics.blending.split_regen`): that share saves supply energy
+(:func:`aalrt.physics.blending.regen_power` of the vehicle's ``regen_model``), of which the
+auxiliary load takes its share first (:func:`aalrt.physics.blending.split_regen`): that share
+saves supply energy
 whatever the line's receptivity, the surplus goes to the line, where the fraction
 ``receptivity`` is used. The auxiliaries' own draw P_aux T depends on the running time only,
 so at a given T it is a constant: it is left out of J (and of ``net_energy_J``) and reported
@@ -32,8 +33,8 @@ F < 0 is braking, allowed up to the deceleration limit, met by the electric brak
 :func:`aalrt.physics.blending.electric_brake_limit` (electric first; all of it under
 ``"wang_rakha"``), the rest by friction; F = 0 within the grid's force resolution is
 coasting, a = 0 is speed holding. The track (``segment.gradient_at``, ``radius_at`` with
-:func:`aalrt.physics.resistance.curve_resistance`, ``speed_limit_at``; the run's constant gradient and
-limit without a profile) is cut into sections of constant track at every breakpoint
+:func:`aalrt.physics.resistance.curve_resistance`, ``speed_limit_at``; the run's constant
+gradient and limit without a profile) is cut into sections of constant track at every breakpoint
 (gradient, curvature piece -- a clothoid in pieces of at most 50 m at its mean curve force --,
 tunnel, speed limit: :mod:`aalrt.driving.track`); the distance grid is uniform within each
 section with a node on every breakpoint, and no edge leaves its section, so every edge is

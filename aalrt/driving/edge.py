@@ -31,7 +31,8 @@ def _track(segment, s):
 
 
 def _curve_force(radius, vehicle):
-    """Curve resistance [N] at radii ``radius`` (:func:`aalrt.physics.resistance.curve_resistance`)."""
+    """Curve resistance [N] at radii ``radius``
+    (:func:`aalrt.physics.resistance.curve_resistance`)."""
     return np.asarray(curve_resistance(np.asarray(radius, dtype=float), vehicle), dtype=float)
 
 

@@ -93,7 +93,8 @@ class DrivingResult:
 
     @property
     def profile(self) -> pd.DataFrame:
-        """Speed, time and power against distance (as :attr:`aalrt.driving.run.RunResult.profile`)."""
+        """Speed, time and power against distance (as
+        :attr:`aalrt.driving.run.RunResult.profile`)."""
         st = self.steps
         head = pd.DataFrame({"phase": [st.regime.iloc[0]], "regime": [st.regime.iloc[0]],
                              "s": [0.0], "v": [float(st.v_start.iloc[0])], "t": [0.0],

@@ -12,9 +12,9 @@ segment from standstill to standstill:
    the net acceleration on the climb falls to ``min_accel``), traction equal to the
    resistance. Downhill, where the resistance is negative, the electric brake holds the speed
    (friction beyond its limit) and regenerates as the vehicle's ``regen_model`` says
-   (:func:`aalrt.physics.blending.regen_power` at zero deceleration): under the physical and constant
-   models it recovers the descent's energy at the chain's efficiency; under the thesis's and
-   Wang-Rakha's eta(0) = 0 it recovers nothing.
+   (:func:`aalrt.physics.blending.regen_power` at zero deceleration): under the physical and
+   constant models it recovers the descent's energy at the chain's efficiency; under the
+   thesis's and Wang-Rakha's eta(0) = 0 it recovers nothing.
 3. **Braking** with the chosen method (``"cbr"``, ``"dp"``, ``"iabc"``...) over the distance
    left, so the train stops at the platform. Where the run is too short to reach the peak
    speed and still brake at full rate, the peak is lowered (bisection) to the highest
@@ -49,7 +49,8 @@ A Table A.1 run is the constant case above, unchanged. A run whose gradient, spe
 curves and tunnels vary along it is driven in two parts that divide the work:
 
 * **The approach** (departure to the start of the final braking) in the *position domain*
-  on a grid of about 1 m: the fastest run the limits allow (:func:`aalrt.driving.envelope.speed_envelope`, the
+  on a grid of about 1 m: the fastest run the limits allow
+  (:func:`aalrt.driving.envelope.speed_envelope`, the
   envelope :func:`aalrt.driving.flat_out` drives too) --
   traction at the tractive-effort and acceleration limits (holding its speed where the net
   acceleration on a climb falls below ``min_accel``, as in the constant case), cruising at

@@ -138,7 +138,8 @@ MIN_RADIUS_M = ROECKL_MIN_RADIUS_M["standard"]
 MAX_SPEED_LIMIT = 600 / 3.6
 """Highest speed limit a track may give (the vehicle files' line-speed range). [m/s]"""
 """Smallest curve radius a track may have: where the curve resistance aalrt uses (Roeckl's
-eq. 2.18, standard gauge) becomes infinite (:data:`aalrt.physics.resistance.ROECKL_MIN_RADIUS_M`). [m]"""
+eq. 2.18, standard gauge) becomes infinite (:data:`aalrt.physics.resistance.ROECKL_MIN_RADIUS_M`).
+[m]"""
 
 KMH = 1 / 3.6
 MAX_SLOPE_PERMIL = 1000 * math.tan(math.radians(MAX_GRADIENT_DEG))  # 176.33 permil

@@ -1,8 +1,8 @@
 """The vehicle: a thin, immutable holder of the AALRT parameters (thesis Tables 3.1, 3.3, 3.4).
 
 No physics lives here beyond unit conversion and the masses; the forces are functions in
-:mod:`aalrt.physics.resistance`, :mod:`aalrt.physics.adhesion` and :mod:`aalrt.physics.traction` that take a
-``Vehicle``.
+:mod:`aalrt.physics.resistance`, :mod:`aalrt.physics.adhesion` and
+:mod:`aalrt.physics.traction` that take a ``Vehicle``.
 """
 
 from __future__ import annotations

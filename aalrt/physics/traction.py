@@ -156,7 +156,8 @@ def regen_efficiency(decel, vehicle: Vehicle | None = None, model: str | None = 
     check_choice("model", model, ("wang_rakha", "thesis", "constant", "physical"))
     if model == "physical":
         raise ValueError("regen_model='physical' has no efficiency of the deceleration: its "
-                         "chain efficiency depends on power, aalrt.physics.blending.chain_efficiency")
+                         "chain efficiency depends on power, "
+                         "aalrt.physics.blending.chain_efficiency")
     if model in ("wang_rakha", "thesis"):
         alpha = alpha if alpha is not None else (vehicle.regen_alpha if vehicle else 0.65)
         return wang_rakha_efficiency(decel, alpha)

@@ -80,7 +80,8 @@ class RunTrace:
 
     @classmethod
     def from_profile(cls, label: str, profile: pd.DataFrame) -> RunTrace:
-        """From a :attr:`aalrt.driving.run.RunResult.profile` (a row: power over the step ending at t)."""
+        """From a :attr:`aalrt.driving.run.RunResult.profile` (a row: power over the step ending at
+        t)."""
         t = np.r_[0.0, profile["t"].to_numpy(float)]
         dt = np.diff(t)
         if np.any(dt < -1e-9):

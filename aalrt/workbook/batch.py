@@ -78,7 +78,8 @@ LINE_NOTEBOOK = NOTEBOOKS / "07_whole_line.ipynb"
 DEFAULTS = dict(passenger_load_kg=15240.0, accounting="force-balance", regen_model="", seeds=5,
                 n_steps=100, methods="cbr,cbr-ramp,dp,iabc", line_file="", vehicle_file="")
 #: Parameter columns of summary.csv, in this order, after run/from/to/direction/status.
-#: The same list as :data:`aalrt.analysis.tables.CONFIG_COLUMNS`: a trip total needs them all to agree.
+#: The same list as :data:`aalrt.analysis.tables.CONFIG_COLUMNS`: a trip total needs them all to
+#: agree.
 PARAM_COLUMNS = CONFIG_COLUMNS
 METHODS = ("cbr", "cbr-ramp", "dp", "iabc", "abc")
 LOCK_NAME = ".batch.lock"
@@ -128,8 +129,9 @@ def _papermill_engine() -> str:
 
         async def async_start_new_kernel(self, **kwargs):
             # the batch's kernel draws each explorer's default figure once instead of a live
-            # widget, whose messages nothing reads in a batch (aalrt.workbook.widgets.STATIC_ENV); set
-            # in the kernel's own environment, never in this process's
+            # widget, whose messages nothing reads in a batch
+            # (aalrt.workbook.widgets.STATIC_ENV); set in the kernel's own environment, never in
+            # this process's
             from .widgets import STATIC_ENV
 
             kwargs["env"] = {**os.environ, **kwargs.get("env", {}), STATIC_ENV: "1"}
@@ -1028,8 +1030,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--accounting", default=DEFAULTS["accounting"], choices=list(ACCOUNTINGS))
     ap.add_argument("--regen-model", default=DEFAULTS["regen_model"],
                     choices=["", *REGEN_MODELS],
-                    help="regeneration model (aalrt.physics.blending); the vehicle's own by default "
-                         "(physical blending for the AALRT vehicle)")
+                    help="regeneration model (aalrt.physics.blending); the vehicle's own by "
+                         "default (physical blending for the AALRT vehicle)")
     ap.add_argument("--load", type=float, default=DEFAULTS["passenger_load_kg"],
                     help="passenger load [kg]")
     ap.add_argument("--seeds", type=int, default=DEFAULTS["seeds"],

@@ -81,7 +81,8 @@ def explorer_class():
     from ipywidgets.widgets.interaction import show_inline_matplotlib_plots
 
     class Explorer(w.interactive):
-        """``ipywidgets.interactive`` with one figure per state (see :mod:`aalrt.workbook.widgets`)."""
+        """``ipywidgets.interactive`` with one figure per state (see
+        :mod:`aalrt.workbook.widgets`)."""
 
         def __init__(self, fn, **controls):
             self._fallback = None

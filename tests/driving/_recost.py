@@ -7,7 +7,8 @@ most ``h`` = 0.1 m, with the track *where the train is*: the gradient, curve rad
 looked up at the middle of every step, and every track breakpoint (gradient, curvature, tunnel
 and speed-limit section starts) made a step boundary. The physics is written out again here
 from the formulas in the package's docstrings; nothing of :mod:`aalrt.physics.resistance`,
-:mod:`aalrt.physics.adhesion`, :mod:`aalrt.physics.traction`, :mod:`aalrt.physics.blending` or :mod:`aalrt.driving` is
+:mod:`aalrt.physics.adhesion`, :mod:`aalrt.physics.traction`, :mod:`aalrt.physics.blending` or
+:mod:`aalrt.driving` is
 called, only the parameters of the :class:`aalrt.Vehicle` and the track lookups of the
 :class:`aalrt.Segment` are read.
 

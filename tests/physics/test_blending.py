@@ -1,4 +1,5 @@
-"""Brake blending and the regeneration models (aalrt.physics.blending), and the baselines built on them."""
+"""Brake blending and the regeneration models (aalrt.physics.blending), and the baselines built on
+them."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,7 @@
 """What a person sees in JupyterLab: every notebook with sliders, in a real browser.
 
-For each committed notebook whose code uses sliders (``aalrt.workbook.widgets`` / ipywidgets), on a copy
+For each committed notebook whose code uses sliders (``aalrt.workbook.widgets`` / ipywidgets), on a
+copy
 in a temporary folder (the committed files are never saved over):
 
 1. open it in JupyterLab 4 (127.0.0.1, token) in headless Chromium (Debian's ``chromium``) on a
@@ -218,7 +219,8 @@ def _check_notebook(page, lab, notebook) -> None:
     raw = page.locator(".jp-Notebook").text_content()
     assert "interactive(children=" not in raw, (
         f"{name}: the unexecuted notebook shows the raw widget repr; execute it with "
-        "aalrt.workbook.widgets.explore (python -m aalrt.workbook.notebooks) so the cell keeps a figure")
+        "aalrt.workbook.widgets.explore (python -m aalrt.workbook.notebooks) so the cell keeps "
+        "a figure")
     # what the unexecuted explorer cell shows (its fallback figure and placeholder)
     last = page.locator(".jp-CodeCell", has_text="widgets.explore").last
     if last.count():

@@ -212,7 +212,8 @@ def test_mixed_configurations_give_no_trip_total(tmp_path, fake):
     assert totals.empty
     # back to one configuration: the forward trip total exists and sums 21 runs
     run([AYAT], tmp_path, methods="cbr", n_steps=10)
-    totals, _ = aalrt.analysis.tables.complete_braking_totals(pd.read_csv(tmp_path / "summary.csv"), line)
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    totals, _ = aalrt.analysis.tables.complete_braking_totals(summary, line)
     assert list(totals.runs) == [21] and list(totals.direction) == ["forward"]
 
 

@@ -229,7 +229,8 @@ def test_the_batch_starts_its_kernels_with_static_explorers(monkeypatch, tmp_pat
 
 def test_the_batch_polls_its_kernel_in_bounded_slices(monkeypatch, tmp_path):
     """papermill starts the kernel client through nbclient's sync wrapper; the bounded polls
-    of aalrt.workbook.notebooks must be installed on that path too (they were not before 2026-12-19)."""
+    of aalrt.workbook.notebooks must be installed on that path too (they were not before
+    2026-12-19)."""
     nbformat = pytest.importorskip("nbformat")
     from aalrt.workbook import batch
     from aalrt.workbook import notebooks as N

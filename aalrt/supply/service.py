@@ -54,7 +54,14 @@ import pandas as pd
 from .exchange import energy_exchange
 from .loadflow import load_flow
 from .network import Network
-from .timetable import DIRECTIONS, LineProfiles, Timetable, TrainPowers, train_powers
+from .timetable import (
+    DIRECTIONS,
+    LineProfiles,
+    Timetable,
+    TrainPowers,
+    first_departures,
+    train_powers,
+)
 
 KWH = 3.6e6  # J per kWh
 
@@ -207,17 +214,7 @@ def period_row(profiles: LineProfiles, network: Network, headway_s: float, dwell
     if network.stores:
         raise ValueError("span='period' needs a network without stores (their charge carries "
                          "over between periods); give span_s in seconds")
-    H = float(headway_s)
-    if not np.isfinite(H) or H <= 0:
-        raise ValueError(f"headway_s must be > 0, got {headway_s!r}")
-    if first_departure_s is None:
-        off = 0.5 * H if offset_s is None else float(offset_s)
-        if not (np.isfinite(off) and 0.0 <= off < H):
-            raise ValueError(f"offset_s must lie in [0, headway_s) = [0, {H:g}) s (the offset "
-                             f"repeats every headway), got {offset_s!r}")
-        first_departure_s = {"forward": 0.0, "reverse": off}
-    elif offset_s is not None:
-        raise ValueError("give offset_s or first_departure_s, not both")
+    H, first_departure_s = first_departures(headway_s, offset_s, first_departure_s)
     dw = {d: (dwells[d] if dwells else dwell_s) for d in DIRECTIONS}
     dw = {d: np.broadcast_to(np.asarray(v, float), (len(profiles.runs[d]) - 1,))
           for d, v in dw.items()}

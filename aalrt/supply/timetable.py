@@ -253,18 +253,11 @@ class Timetable:
             ``{"forward": array, "reverse": array}`` dwell per stop and direction; overrides
             ``dwell_s``. [s]
         """
-        h = float(headway_s)
-        if not np.isfinite(h) or h <= 0:
-            raise ValueError(f"headway_s must be > 0, got {headway_s!r}")
         span = float(span_s)
+        h, first_departure_s = first_departures(headway_s, offset_s, first_departure_s,
+                                                both_allowed=True)
         if not np.isfinite(span) or span <= 0:
             raise ValueError(f"span_s must be > 0, got {span_s!r}")
-        if first_departure_s is None:
-            off = 0.5 * h if offset_s is None else float(offset_s)
-            if not (np.isfinite(off) and 0.0 <= off < h):
-                raise ValueError(f"offset_s must lie in [0, headway_s) = [0, {h:g}) s (the "
-                                 f"offset repeats every headway), got {offset_s!r}")
-            first_departure_s = {"forward": 0.0, "reverse": off}
         for d in DIRECTIONS:
             t = float(first_departure_s[d])
             if not np.isfinite(t):
@@ -664,6 +657,27 @@ def check_dt(profiles: LineProfiles, dt: float) -> float:
     if err > DT_WARN:
         warnings.warn(msg, stacklevel=3)
     return err
+
+
+def first_departures(headway_s, offset_s=None, first_departure_s=None,
+                     both_allowed: bool = False) -> tuple[float, dict]:
+    """The checked headway [s] and each direction's first departure [s] of a regular
+    timetable: ``first_departure_s`` as given, else forward at 0 and reverse at ``offset_s``
+    (half a headway by default), an offset in [0, headway_s) (it repeats every headway).
+    ``both_allowed``: ``offset_s`` is ignored when ``first_departure_s`` is given (else
+    giving both is refused)."""
+    h = float(headway_s)
+    if not np.isfinite(h) or h <= 0:
+        raise ValueError(f"headway_s must be > 0, got {headway_s!r}")
+    if first_departure_s is None:
+        off = 0.5 * h if offset_s is None else float(offset_s)
+        if not (np.isfinite(off) and 0.0 <= off < h):
+            raise ValueError(f"offset_s must lie in [0, headway_s) = [0, {h:g}) s (the offset "
+                             f"repeats every headway), got {offset_s!r}")
+        first_departure_s = {"forward": 0.0, "reverse": off}
+    elif offset_s is not None and not both_allowed:
+        raise ValueError("give offset_s or first_departure_s, not both")
+    return h, first_departure_s
 
 
 def _offsets(cums):

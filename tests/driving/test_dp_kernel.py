@@ -55,7 +55,7 @@ def _tto_train():
     """tests/data/tto_train.json: constant regeneration, a friction-brake force limit."""
     from pathlib import Path
 
-    return aalrt.Vehicle.from_file(Path(__file__).resolve().parent / "data" / "tto_train.json")
+    return aalrt.Vehicle.from_file(Path(__file__).resolve().parents[1] / "data" / "tto_train.json")
 
 
 GRID = {"level": (2.0, 0.1), "market_ridge": (2.0, 0.1), "hill": (5.0, 0.25)}

@@ -357,7 +357,7 @@ def test_make_notebooks_client_runs_an_explorer_cell(tmp_path):
     from aalrt.workbook import notebooks
 
     nb = new_notebook(cells=[
-        new_code_cell("import matplotlib.pyplot as plt\nfrom aalrt import widgets"),
+        new_code_cell("import matplotlib.pyplot as plt\nfrom aalrt.workbook import widgets"),
         new_code_cell("def show(passenger_load_kg):\n    plt.plot([0, passenger_load_kg])\n"
                       "    plt.show()"),
         new_code_cell("widgets.explore(show, passenger_load_kg=None)"),

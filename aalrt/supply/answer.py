@@ -65,9 +65,15 @@ from .service import (
     no_regen,
     offset_band_sweep,
     period_row,
-    steady_window,
+    steady_powers,
 )
-from .timetable import DIRECTIONS, LineProfiles, RunTrace, Timetable, TrainPowers, train_powers
+from .timetable import (
+    DIRECTIONS,
+    LineProfiles,
+    RunTrace,
+    TrainPowers,
+    first_departures,
+)
 
 #: Time penalties of the fronts [J/s]: 0 (least energy) to past the flat-out driving of the
 #: AALRT runs (about 5 MW/s gives the minimum running time to 0.1 s there).
@@ -210,14 +216,9 @@ def store_period_row(profiles: LineProfiles, network: Network, headway_s: float,
     if int(n_periods) < 2:
         raise ValueError(f"n_periods must be >= 2 (one to settle, one to keep), got {n_periods!r}")
     n_periods = int(n_periods)
-    H, dt = float(headway_s), float(dt)
-    first = {"forward": 0.0, "reverse": float(offset_s)}
-    dw = {d: np.broadcast_to(np.asarray(dwell_s, float), (len(profiles.runs[d]) - 1,))
-          for d in DIRECTIONS}
-    t0, span = steady_window(profiles, H, first, dw, dt)
-    span += (n_periods - 1) * H
-    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s=first, dwells=dw)
-    tp = train_powers(tt, dt=dt, t0=t0, t_end=t0 + n_periods * H)
+    dt = float(dt)
+    H, first = first_departures(headway_s, offset_s)
+    tt, tp, t0 = steady_powers(profiles, H, first, dwell_s, dt, n_periods)
     n = int(round(H / dt))
     lf = load_flow(tp, network, **options)
     ref_net = reference or dataclasses.replace(network, stores=(), inverters=())

@@ -190,6 +190,23 @@ def steady_window(profiles: LineProfiles, headway_s: float, first_departure_s: d
     return float(t0), float(span)
 
 
+def steady_powers(profiles: LineProfiles, headway_s: float, first_departure_s: dict, dwells,
+                  dt: float = 1.0, n_periods: int = 1) -> tuple[Timetable, TrainPowers, float]:
+    """``n_periods`` periods of a regular timetable's steady state (:func:`steady_window`):
+    the timetable, every train's power from the window's start ``t0`` to ``t0 + n_periods
+    headway_s``, and ``t0`` [s]. ``dwells``: one dwell [s] for every stop, or per direction
+    ``{"forward": array, "reverse": array}``."""
+    H = float(headway_s)
+    dw = {d: (dwells[d] if isinstance(dwells, dict) else dwells) for d in DIRECTIONS}
+    dw = {d: np.broadcast_to(np.asarray(v, float), (len(profiles.runs[d]) - 1,))
+          for d, v in dw.items()}
+    t0, span = steady_window(profiles, H, first_departure_s, dw, dt)
+    span += (n_periods - 1) * H
+    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s=first_departure_s,
+                           dwells=dw)
+    return tt, train_powers(tt, dt=dt, t0=t0, t_end=t0 + n_periods * H), t0
+
+
 def period_row(profiles: LineProfiles, network: Network, headway_s: float, dwell_s=30.0,
                offset_s: float | None = None, dwells: dict | None = None,
                first_departure_s: dict | None = None, model: str = "loadflow",
@@ -215,13 +232,7 @@ def period_row(profiles: LineProfiles, network: Network, headway_s: float, dwell
         raise ValueError("span='period' needs a network without stores (their charge carries "
                          "over between periods); give span_s in seconds")
     H, first_departure_s = first_departures(headway_s, offset_s, first_departure_s)
-    dw = {d: (dwells[d] if dwells else dwell_s) for d in DIRECTIONS}
-    dw = {d: np.broadcast_to(np.asarray(v, float), (len(profiles.runs[d]) - 1,))
-          for d, v in dw.items()}
-    t0, span = steady_window(profiles, H, first_departure_s, dw, dt)
-    tt = Timetable.regular(profiles, H, span_s=span, first_departure_s=first_departure_s,
-                           dwells=dw)
-    tp = train_powers(tt, dt=dt, t0=t0, t_end=t0 + H)
+    tt, tp, t0 = steady_powers(profiles, H, first_departure_s, dwells or dwell_s, dt)
     row = _ledger_row(tp, network, model, 0.9, "substations", effective, options)
     per_h = 3600.0 / H
     for k in ("substation", "net_supply", "substation_saved", "regen_offered"):

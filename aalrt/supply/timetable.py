@@ -41,6 +41,13 @@ from ..io.vehicle import Vehicle
 DIRECTIONS = ("forward", "reverse")
 
 
+def cell_energy(edges_s, t_s, cumulative_J) -> np.ndarray:
+    """Energy in each interval between ``edges_s`` of a cumulative energy known at the knots
+    ``t_s`` (linear between them, constant outside): how every run's and train's energy is
+    put on a time grid (:meth:`RunTrace.net_energy_in`, :func:`train_powers`). [J]"""
+    return np.diff(np.interp(edges_s, t_s, cumulative_J))
+
+
 @dataclass(frozen=True)
 class RunTrace:
     """One run's energy and distance against time since departure (knots, piecewise linear).
@@ -75,8 +82,8 @@ class RunTrace:
         traction - regeneration, linear between the trace's knots, plus the auxiliaries over
         the part of the interval the run lasts; negative where the train offers energy. [J]"""
         tau = np.asarray(edges_s, dtype=float)
-        e = np.interp(tau, self.t, self.traction_J) - np.interp(tau, self.t, self.regen_J)
-        return np.diff(e) + aux_power_W * np.diff(np.clip(tau, 0.0, self.duration))
+        return (cell_energy(tau, self.t, self.traction_J) - cell_energy(tau, self.t, self.regen_J)
+                + aux_power_W * np.diff(np.clip(tau, 0.0, self.duration)))
 
     @classmethod
     def from_profile(cls, label: str, profile: pd.DataFrame) -> RunTrace:
@@ -604,8 +611,8 @@ def train_powers(timetable: Timetable, dt: float = 1.0, t0: float | None = None,
         xk = np.concatenate([prof.chainage[st] + sign * r.s
                              for st, r in zip(stops, runs, strict=False)])
         edges = t0 + dt * np.arange(j0, j1 + 1)
-        tr[j0:j1, s] = np.diff(np.interp(edges, tk, e_tr)) / dt
-        rg[j0:j1, s] = np.diff(np.interp(edges, tk, e_rg)) / dt
+        tr[j0:j1, s] = cell_energy(edges, tk, e_tr) / dt
+        rg[j0:j1, s] = cell_energy(edges, tk, e_rg) / dt
         aux[j0:j1, s] = prof.aux_power_W * np.diff(np.clip(edges, start, end)) / dt
         pos[j0:j1, s] = np.interp(0.5 * (edges[:-1] + edges[1:]), tk, xk)
         active[j0:j1, s] = True

@@ -43,8 +43,8 @@ DIRECTIONS = ("forward", "reverse")
 
 def cell_energy(edges_s, t_s, cumulative_J) -> np.ndarray:
     """Energy in each interval between ``edges_s`` of a cumulative energy known at the knots
-    ``t_s`` (linear between them, constant outside): how every run's and train's energy is
-    put on a time grid (:meth:`RunTrace.net_energy_in`, :func:`train_powers`). [J]"""
+    ``t_s`` (linear between them, constant outside): how :func:`train_powers` puts every
+    train's traction and regeneration on its time grid. [J]"""
     return np.diff(np.interp(edges_s, t_s, cumulative_J))
 
 
@@ -82,8 +82,9 @@ class RunTrace:
         traction - regeneration, linear between the trace's knots, plus the auxiliaries over
         the part of the interval the run lasts; negative where the train offers energy. [J]"""
         tau = np.asarray(edges_s, dtype=float)
-        return (cell_energy(tau, self.t, self.traction_J) - cell_energy(tau, self.t, self.regen_J)
-                + aux_power_W * np.diff(np.clip(tau, 0.0, self.duration)))
+        # the difference sampled, then differenced: the MILP's cells bit for bit as before
+        e = np.interp(tau, self.t, self.traction_J) - np.interp(tau, self.t, self.regen_J)
+        return np.diff(e) + aux_power_W * np.diff(np.clip(tau, 0.0, self.duration))
 
     @classmethod
     def from_profile(cls, label: str, profile: pd.DataFrame) -> RunTrace:

@@ -44,7 +44,11 @@ CHROMIUM = os.environ.get("AALRT_CHROMIUM", "/usr/bin/chromium")
 #: alike: `aalrt.analysis.tables.line_summary(..., methods=("cbr-ramp", "dp"), dp_levels=101)`), so
 #: 45 s leaves room for a loaded CI machine while still catching a hung or broken callback.
 MOVE_BOUND_S = float(os.environ.get("AALRT_UI_MOVE_S", "45"))
-RUN_BOUND_S = float(os.environ.get("AALRT_UI_RUN_S", "900"))
+#: Bound on a notebook's Run All. [s] Notebook 10 (the day's answer and its receptivity fixed
+#: point) measured 390 s with the compiled DP (2026-12-19, idle 2-core machine); under nbval it
+#: took 4 min 49 s compiled and 9 min 30 s on the numpy path CI runs, so its Run All there may
+#: take about 800 s: 1800 s still catches a hang.
+RUN_BOUND_S = float(os.environ.get("AALRT_UI_RUN_S", "1800"))
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 SLIDER_CODE = re.compile(r"\b(explore|slider)\(|import ipywidgets|\binteract(ive)?\(")

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -386,8 +387,6 @@ def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network:
     receptivity : pandas.DataFrame
         :func:`run_receptivity` of the last drive, with the receptivity it assumed.
     """
-    import warnings
-
     vehicle = vehicle or Vehicle.aalrt()
     line = line or Line.aalrt()
     w = float(relaxation)

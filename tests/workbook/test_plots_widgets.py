@@ -166,7 +166,8 @@ def test_explorer_fallback_in_a_kernel(tmp_path):
     nbclient = pytest.importorskip("nbclient")
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(
-        "import matplotlib.pyplot as plt\nfrom aalrt import plots\nfrom aalrt.workbook import widgets\nplots.set_style()\n"
+        "import matplotlib.pyplot as plt\nfrom aalrt import plots\n"
+        "from aalrt.workbook import widgets\nplots.set_style()\n"
         "def f(gradient_deg):\n    plt.plot([0, 1], [0, gradient_deg])\n    plt.show()\n"
         "widgets.explore(f, gradient_deg=None)")]
     client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3")

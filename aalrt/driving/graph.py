@@ -126,6 +126,8 @@ class _Graph:
         self.node_ok[0, :] = np.arange(J) == self.j_start
         self.node_ok[N, :] = self.node_ok[N] & (np.arange(J) == self.j_end)
         m = vehicle.effective_mass_kg
+        if tp.bent:  # clothoids: the DP's speeds are sqrt(z), z = v^2 + 2 psi / M_ef (track.py)
+            self._bend_nodes(bps, n_cells, lim)
         track_force = grade_resistance(grad_mid, vehicle) + _curve_force(rad_mid, vehicle)
         self.grad_mid, self.track_force_mid = grad_mid, np.asarray(track_force, dtype=float)
 
@@ -247,13 +249,23 @@ class _Graph:
                 p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
                 tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
                         float(tp.tunnel[p0]))
-            key = (round(float(self.section_ds[q]), 9),) + tkey
+            # inside a clothoid the true acceleration is the lattice's minus dF / M_ef: the
+            # rate limits tightened by the piece's largest deviation |dF| (track.py)
+            lo_ = int(tp.index(bps[q] + 1e-9))
+            hi_ = int(tp.index(bps[q + 1] - 1e-9))
+            dev = (0.0 if tp.deviation is None
+                   else round(float(np.max(tp.deviation[lo_:hi_ + 1])), 6))
+            key = (round(float(self.section_ds[q]), 9),) + tkey + (dev,)
             if key not in keys:
                 keys[key] = len(self.tables)
-                if tkey not in lattices:
-                    lattices[tkey] = _Lattice(vehicle, dv, J, tkey[1], tkey[0], tkey[2],
-                                              receptivity, *tkey[3:], dv_fine=dv_fine)
-                lat = lattices[tkey]
+                if tkey + (dev,) not in lattices:
+                    veh_q = vehicle if dev == 0 else dataclasses.replace(
+                        vehicle, accel_limit=vehicle.accel_limit - dev / m,
+                        decel_limit=vehicle.decel_limit - dev / m)
+                    lattices[tkey + (dev,)] = _Lattice(veh_q, dv, J, tkey[1], tkey[0], tkey[2],
+                                                       receptivity, *tkey[3:],
+                                                       dv_fine=dv_fine)
+                lat = lattices[tkey + (dev,)]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
                 if geom is None:  # (the compiled tables make their sub-steps themselves)
@@ -273,6 +285,31 @@ class _Graph:
             self.cut[r_] = [np.ascontiguousarray(K[a_:b_, :w] > r_)
                             for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
         self.kept = None  # the tables of a pass solved with keep=True (deviations)
+
+    def _bend_nodes(self, bps, n_cells, lim):
+        """Nodes of sections holding a clothoid piece (speeds sqrt(z), z = v^2 + 2 psi / M_ef;
+        :mod:`aalrt.driving.track`): feasible only where the true speed sqrt(z - 2 psi / M_ef)
+        stays real and within the node's speed limit all along the section's edges (z is
+        linear along an edge, so its bounds are its ends'; psi is taken at its extremes over
+        the section). The run's two end nodes keep their boundary speeds (psi = 0 there)."""
+        tp, m, N = self.track, self.vehicle.effective_mass_kg, self.N
+        sh_lo, sh_hi = np.zeros(len(n_cells)), np.zeros(len(n_cells))
+        for q in range(len(n_cells)):
+            a_, b_ = float(bps[q]), float(bps[q + 1])
+            inside = (tp.psi_x > a_) & (tp.psi_x < b_)
+            x = np.r_[a_, b_, tp.psi_x[inside]]
+            sh = 2.0 * tp.psi(x) / m
+            sh_lo[q], sh_hi[q] = min(float(sh.min()), 0.0), max(float(sh.max()), 0.0)
+        sec = self.section
+        lo = np.zeros(N + 1)
+        hi = np.zeros(N + 1)
+        lo[:-1], hi[:-1] = sh_lo[sec], sh_hi[sec]  # the section after each node ...
+        lo[1:], hi[1:] = np.minimum(lo[1:], sh_lo[sec]), np.maximum(hi[1:], sh_hi[sec])
+        v2 = self.v[None, :] ** 2
+        ok = (v2 - lo[:, None] <= lim[:, None] ** 2 * (1 + 1e-12) + 1e-12) & (
+            v2 >= hi[:, None] - 1e-12)
+        ok[0], ok[N] = True, True
+        self.node_ok &= ok
 
     def solve(self, lam, w_energy=1.0, keep=False):
         """One backward DP pass minimising w_energy * cost + lam * time.
@@ -447,14 +484,18 @@ class _Graph:
         sa, sb, va, vb = (np.asarray(x, dtype=float) for x in (sa, sb, va, vb))
         e = {key: np.array([p[key] for p in parts], dtype=float) for key in parts[0]}
         approx = np.asarray(approx, dtype=bool)
+        elen = np.asarray(elen, dtype=float)
+        if self.track.bent:  # rows through clothoids: in true speeds, costed as they are
+            sa, sb, va, vb, e, approx, elen = _unbend(self.vehicle, self.segment, self.track,
+                                                      sa, sb, va, vb, e, approx, elen,
+                                                      self.receptivity)
         if approx.any():  # rows in merged sections: re-costed on the pieces as they are
             ex = _exact_rows(self.vehicle, self.track, sa[approx], sb[approx], va[approx],
                              vb[approx], self.receptivity)
             for key in e:
                 e[key][approx] = ex[key]
         e["accel"] = (vb**2 - va**2) / (2 * (sb - sa))
-        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv,
-                               np.asarray(elen))
+        return e, _steps_frame(self.vehicle, e, sa, sb, va, vb, self.ds, self.dv, elen)
 
     def totals(self, path):
         """(time [s], cost [J]) of a path, summed from the edge tables (the numbers the DP
@@ -507,6 +548,74 @@ def _exact_rows(vehicle, tp, sa, sb, va, vb, receptivity):
         np.add.at(out[key], parent, e[key] * (pb - pa))
         out[key] /= np.where(sb > sa, sb - sa, 1.0)
     return out
+
+
+BEND_STEP_M = 0.5
+"""Longest row of a path inside a clothoid as reported (:func:`_unbend`): the true motion,
+v^2 = z - 2 psi(s) / M_ef with z linear along each edge, in rows with v^2 linear of at most
+this length (the curve force varies by about 6 N along one on the example line's clothoids,
+so costing such a row at its midpoint force is exact to well under a joule). [m]"""
+
+
+def _unbend(vehicle, segment, tp, sa, sb, va, vb, e, approx, elen, receptivity):
+    """The rows of a path that run through clothoid pieces, whose DP speeds are sqrt(z)
+    (z = v^2 + 2 psi / M_ef, :mod:`aalrt.driving.track`), as rows in true speeds: each cut at
+    the track's breakpoints and, inside a clothoid piece, into rows of at most
+    :data:`BEND_STEP_M`, every part costed by :func:`edge_energy` with the track force at its
+    midpoint (sub-steps of at most :data:`DV_SUB`). Other rows are returned as they are."""
+    m = vehicle.effective_mass_kg
+    bent = np.flatnonzero(tp.deviation > 0)
+    lo_b, hi_b = tp.start[bent], tp.end[bent]
+    hit = np.array([bool(np.any((lo_b < b) & (hi_b > a))) for a, b in zip(sa, sb,
+                                                                           strict=True)])
+    if not hit.any():
+        return sa, sb, va, vb, e, approx, elen
+    cuts, owner = [], []
+    for r in np.flatnonzero(hit).tolist():
+        a, b = float(sa[r]), float(sb[r])
+        x = [a, b] + [float(y) for y in tp.start if a < y < b]
+        for p in bent[(lo_b < b) & (hi_b > a)].tolist():
+            c0, c1 = max(a, float(tp.start[p])), min(b, float(tp.end[p]))
+            n = max(int(math.ceil((c1 - c0) / BEND_STEP_M - 1e-9)), 1)
+            x += np.linspace(c0, c1, n + 1).tolist()
+        x = np.unique(np.asarray(x))
+        x = x[np.r_[True, np.diff(x) > 1e-9 * max(1.0, b - a)]]
+        x[0], x[-1] = a, b
+        cuts.append(x)
+        owner.append(np.full(x.size - 1, r))
+    parent = np.concatenate(owner)
+    xa = np.concatenate([x[:-1] for x in cuts])
+    xb = np.concatenate([x[1:] for x in cuts])
+    length = np.where(sb > sa, sb - sa, 1.0)[parent]
+
+    def speed(x):  # the true speed: z linear along the row, minus 2 psi / M_ef
+        z = va[parent] ** 2 + (vb[parent] ** 2 - va[parent] ** 2) * (x - sa[parent]) / length
+        return np.sqrt(np.maximum(z - 2.0 * tp.psi(x) / m, 0.0))
+
+    ua, ub = speed(xa), speed(xb)
+    mid = 0.5 * (xa + xb)
+    idx = tp.index(mid)
+    in_bent = tp.deviation[idx] > 0
+    rad = np.broadcast_to(np.asarray(segment.radius_at(mid), dtype=float), mid.shape)
+    tf = np.where(in_bent,
+                  np.asarray(grade_resistance(tp.gradient[idx], vehicle), dtype=float)
+                  + _curve_force(rad, vehicle), tp.force[idx])
+    ex = edge_energy(vehicle, ua, ub, xb - xa, tp.gradient[idx], tf, receptivity, n_sub=N_SUB,
+                     tunnel_fraction=tp.tunnel[idx], check=False, dv_sub=DV_SUB)
+    keep = np.flatnonzero(~hit)
+    # the rows in order along the path: kept rows and the parts of the cut ones
+    order_key = np.r_[keep.astype(float), parent + (np.arange(parent.size) + 1.0)
+                      / (parent.size + 2.0)]
+    order = np.argsort(order_key, kind="stable")
+    cat = {}
+    for key in e:
+        part = ex[key] if key in ex else np.zeros(parent.size)
+        cat[key] = np.r_[np.asarray(e[key], dtype=float)[keep], part][order]
+    new = (np.r_[sa[keep], xa][order], np.r_[sb[keep], xb][order], np.r_[va[keep], ua][order],
+           np.r_[vb[keep], ub][order], cat, np.r_[approx[keep], np.zeros(parent.size,
+                                                                         bool)][order],
+           np.r_[elen[keep], elen[parent]][order])
+    return new
 
 
 def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, valid, *,

@@ -10,6 +10,18 @@ mean over the piece (exact on straight track and circular curves). An edge of th
 crosses breakpoints is split there (:func:`split_on_track`) and each part is costed with its
 own track force, so a wheel force that changes sign inside an edge is costed by traction on
 one side and braking on the other.
+
+Inside a clothoid the curve force F_c(s) varies along the piece. It is a force of position
+alone, so its deviation from the piece's mean, dF(s) = F_c(s) - mean, has a potential
+psi(s) = integral of dF from the piece's start (zero at both ends of the piece,
+:meth:`TrackPieces.psi`). The DP works there in the speed coordinate z = v^2 + 2 psi(s) / M_ef
+(M_ef the effective mass): a motion with z linear in s between two nodes has the wheel force,
+and so the energy, of the same motion on a track of constant force (the piece's mean) -- the
+deviation goes into kinetic energy, as on a hill -- so the DP's tables, costed at the mean, are
+exact for it (the speed-dependent terms aside, taken at sqrt(z), within about 0.01 m/s of the
+speed). The driven path is reported in true speeds, v^2 = z - 2 psi(s) / M_ef
+(:data:`CLOTHOID_BEND`; ``False``: the former costing, the mean force with v^2 linear, kept for
+the benchmark ``benchmarks/clothoid.py``).
 """
 
 from __future__ import annotations
@@ -24,6 +36,20 @@ from ..physics.resistance import curve_resistance, grade_resistance
 CLOTHOID_PIECE_M = 50.0
 """Longest piece of a clothoid (curvature linear in s) over which the curve force is taken
 at its mean (the force varies by a few per cent of a kN along such a piece). [m]"""
+
+CLOTHOID_BEND = True
+"""Cost motions inside clothoids exactly in the coordinate z = v^2 + 2 psi(s) / M_ef (module
+docstring); ``False``: the curve force at the piece's mean with v^2 linear in s (the costing
+before, cheaper than the path really costs by up to 0.68 % of the traction energy on Ridge ->
+Market of ``data/lines/example_ttobench.json``). [-]"""
+
+PSI_STEP_M = 0.25
+"""Step of the tabulated potential psi inside a clothoid piece (3-point Gauss-Legendre on each
+step, linear interpolation between steps: psi within about 0.1 J of its integral). [m]"""
+
+
+_GAUSS_T = np.array([-math.sqrt(0.15), 0.0, math.sqrt(0.15)])  # offsets from a step's middle
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0  # their weights (of the step's length)
 
 
 @dataclass(frozen=True)
@@ -40,6 +66,11 @@ class TrackPieces:
         Gradient on each piece. [degree]
     tunnel : numpy.ndarray
         1.0 on pieces inside a tunnel, else 0.0. [-]
+    deviation : numpy.ndarray
+        Largest |curve force - its mean| on each piece (0 outside clothoids). [N]
+    psi_x, psi_v : numpy.ndarray
+        Positions [m] and values [J] of the potential psi of the curve force's deviation from
+        each clothoid piece's mean (module docstring), linear between them, zero outside.
     """
 
     start: np.ndarray
@@ -47,10 +78,25 @@ class TrackPieces:
     force: np.ndarray
     gradient: np.ndarray
     tunnel: np.ndarray
+    deviation: np.ndarray | None = None
+    psi_x: np.ndarray | None = None
+    psi_v: np.ndarray | None = None
 
     @property
     def n(self) -> int:
         return len(self.start)
+
+    @property
+    def bent(self) -> bool:
+        """Whether any piece has a curve force varying along it (psi not zero)."""
+        return self.psi_x is not None and self.psi_x.size > 0
+
+    def psi(self, s):
+        """The potential psi at positions s (0 outside clothoid pieces). [J]"""
+        s = np.asarray(s, dtype=float)
+        if not self.bent:
+            return np.zeros(s.shape)
+        return np.interp(s, self.psi_x, self.psi_v, left=0.0, right=0.0)
 
     def index(self, s):
         """Index of the piece holding each position s (right-continuous). [-]"""
@@ -88,9 +134,43 @@ def track_pieces(segment, vehicle) -> TrackPieces:
     xs = start[:, None] + (end - start)[:, None] * (np.arange(4) + 0.5)[None, :] / 4
     rad = np.asarray(segment.radius_at(xs.ravel()), dtype=float).reshape(xs.shape)
     curve = np.asarray(curve_resistance(rad, vehicle), dtype=float).reshape(xs.shape)
-    force = np.asarray(grade_resistance(grad, vehicle), dtype=float) + curve.mean(axis=1)
+    curve_mean = curve.mean(axis=1)
+    dev = np.zeros(start.shape)
+    psi_x, psi_v = [], []
+    if CLOTHOID_BEND:
+        bent = np.zeros(start.shape, dtype=bool)
+        if clothoids:  # the pieces inside a clothoid: the curve force varies along them
+            c = prof.curvature
+            ends = np.r_[c[1:, 0], L]
+            for k in range(len(c)):
+                if c[k, 1] != c[k, 2] and ends[k] > c[k, 0]:
+                    bent |= (start >= c[k, 0] - 1e-9) & (end <= ends[k] + 1e-9)
+        for p in np.flatnonzero(bent).tolist():
+            a, b = float(start[p]), float(end[p])
+            n = max(int(math.ceil((b - a) / PSI_STEP_M - 1e-9)), 1)
+            x = np.linspace(a, b, n + 1)
+            h = x[1:] - x[:-1]
+            # 3-point Gauss-Legendre per step (no point on a step's ends, where Roeckl's
+            # formula may jump, at r = 300 m): the work of the curve force from a to each x
+            f = np.stack([np.asarray(curve_resistance(np.asarray(
+                segment.radius_at(x[:-1] + h * (0.5 + t)), dtype=float), vehicle), dtype=float)
+                for t in _GAUSS_T])
+            work = np.r_[0.0, np.cumsum(h * (_GAUSS_W @ f))]
+            mean = work[-1] / (b - a)
+            curve_mean[p] = mean
+            psi = work - mean * (x - a)
+            psi[-1] = 0.0
+            eps = 1e-7 * (b - a)  # and just inside the ends (the one-sided limits)
+            f_end = np.asarray(curve_resistance(np.asarray(segment.radius_at(
+                np.array([a + eps, b - eps])), dtype=float), vehicle), dtype=float)
+            dev[p] = max(float(np.max(np.abs(f - mean))), float(np.max(np.abs(f_end - mean))))
+            psi_x.append(x)
+            psi_v.append(psi)
+    force = np.asarray(grade_resistance(grad, vehicle), dtype=float) + curve_mean
     tun = np.asarray(segment.in_tunnel_at(mid), dtype=float).reshape(mid.shape)
-    return TrackPieces(start, end, force, grad, tun)
+    return TrackPieces(start, end, force, grad, tun, dev,
+                       np.concatenate(psi_x) if psi_x else np.zeros(0),
+                       np.concatenate(psi_v) if psi_v else np.zeros(0))
 
 
 def split_on_track(tp: TrackPieces, s_a, s_b, v_a, v_b, n_sub):

@@ -353,19 +353,24 @@ def test_an_early_result_says_so_and_a_string_time_is_refused():
             aalrt.optimal_run(veh, seg, bad)
 
 
-def test_a_result_cheaper_than_its_own_path_says_so():
-    """Issue 18's bound (0.05 % of the traction energy) is missed inside clothoids, whose
-    curve force the DP takes at its mean over pieces: Ridge -> Market of the example line
-    reports less than its path re-costed every 0.1 m costs, and optimal_run says so
-    (CostingWarning naming the run and both energies); Market -> Ridge stays within it."""
+def test_a_result_cheaper_than_its_own_path_says_so(monkeypatch):
+    """A result that reports less than its path re-costed every 0.1 m costs (past issue 18's
+    0.05 % of the traction energy) says so: a CostingWarning naming the run and both
+    energies. The case: the former clothoid costing (``track.CLOTHOID_BEND = False``: the
+    curve force at its mean over 50 m pieces, v^2 linear) on Ridge -> Market of the example
+    line; the default costing (exact inside clothoids) gives none there, nor on Market -> Ridge."""
+    import aalrt.driving.track as track
     from aalrt.driving import CostingWarning
 
     line = aalrt.Line.from_file(aalrt.io.vehicle.data_dir() / "lines" / "example_ttobench.json")
     veh = aalrt.Vehicle.aalrt()
-    with pytest.warns(CostingWarning, match=r"Ridge -> Market: the DP's net energy .* below"):
-        res = aalrt.optimal_run(veh, line.segment("Ridge", "Market"), 80.0, ds=4.0, dv=0.2)
-    assert res.summary()["recost_diff_pct"] > 0.05
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", CostingWarning)
-        res = aalrt.optimal_run(veh, line.segment("Market", "Ridge"), 80.0, ds=4.0, dv=0.2)
-    assert abs(res.summary()["recost_diff_pct"]) <= 0.05
+    with monkeypatch.context() as mp:
+        mp.setattr(track, "CLOTHOID_BEND", False)
+        with pytest.warns(CostingWarning, match=r"Ridge -> Market: the DP's net energy .* below"):
+            res = aalrt.optimal_run(veh, line.segment("Ridge", "Market"), 80.0, ds=4.0, dv=0.2)
+        assert res.summary()["recost_diff_pct"] > 0.05
+    for a, b in (("Ridge", "Market"), ("Market", "Ridge")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CostingWarning)
+            res = aalrt.optimal_run(veh, line.segment(a, b), 80.0, ds=4.0, dv=0.2)
+        assert abs(res.summary()["recost_diff_pct"]) <= 0.05

@@ -566,8 +566,10 @@ def _unbend(vehicle, segment, tp, sa, sb, va, vb, e, approx, elen, receptivity):
     m = vehicle.effective_mass_kg
     bent = np.flatnonzero(tp.deviation > 0)
     lo_b, hi_b = tp.start[bent], tp.end[bent]
-    hit = np.array([bool(np.any((lo_b < b) & (hi_b > a))) for a, b in zip(sa, sb,
-                                                                           strict=True)])
+    csum = np.r_[0, np.cumsum(tp.deviation > 0)]  # bent pieces up to each piece
+    p_lo = tp.index(sa)
+    p_hi = np.maximum(tp.index(sb - 1e-9 * np.maximum(1.0, np.abs(sb))), p_lo)
+    hit = (csum[p_hi + 1] - csum[p_lo] > 0) & (sb > sa)
     if not hit.any():
         return sa, sb, va, vb, e, approx, elen
     cuts, owner = [], []

@@ -145,25 +145,36 @@ def track_pieces(segment, vehicle) -> TrackPieces:
             for k in range(len(c)):
                 if c[k, 1] != c[k, 2] and ends[k] > c[k, 0]:
                     bent |= (start >= c[k, 0] - 1e-9) & (end <= ends[k] + 1e-9)
-        for p in np.flatnonzero(bent).tolist():
+        pieces = np.flatnonzero(bent).tolist()
+        grids, queries = [], []
+        for p in pieces:
             a, b = float(start[p]), float(end[p])
             n = max(int(math.ceil((b - a) / PSI_STEP_M - 1e-9)), 1)
             x = np.linspace(a, b, n + 1)
             h = x[1:] - x[:-1]
+            eps = 1e-7 * (b - a)
+            grids.append(x)
             # 3-point Gauss-Legendre per step (no point on a step's ends, where Roeckl's
-            # formula may jump, at r = 300 m): the work of the curve force from a to each x
-            f = np.stack([np.asarray(curve_resistance(np.asarray(
-                segment.radius_at(x[:-1] + h * (0.5 + t)), dtype=float), vehicle), dtype=float)
-                for t in _GAUSS_T])
-            work = np.r_[0.0, np.cumsum(h * (_GAUSS_W @ f))]
+            # formula may jump, at r = 300 m), and just inside the piece's ends (the
+            # one-sided limits, for the largest deviation)
+            queries.append(np.r_[(x[:-1] + h * (0.5 + _GAUSS_T[:, None])).ravel(),
+                                 a + eps, b - eps])
+        if pieces:  # one look-up for every clothoid piece
+            q_all = np.concatenate(queries)
+            f_all = np.asarray(curve_resistance(np.asarray(segment.radius_at(q_all),
+                                                           dtype=float), vehicle), dtype=float)
+            splits = np.cumsum([len(q) for q in queries])[:-1]
+        for p, x, f_p in zip(pieces, grids, np.split(f_all, splits) if pieces else [],
+                             strict=True):
+            a, b = float(start[p]), float(end[p])
+            f = f_p[:-2].reshape(3, x.size - 1)
+            # the work of the curve force from a to each x
+            work = np.r_[0.0, np.cumsum((x[1:] - x[:-1]) * (_GAUSS_W @ f))]
             mean = work[-1] / (b - a)
             curve_mean[p] = mean
             psi = work - mean * (x - a)
             psi[-1] = 0.0
-            eps = 1e-7 * (b - a)  # and just inside the ends (the one-sided limits)
-            f_end = np.asarray(curve_resistance(np.asarray(segment.radius_at(
-                np.array([a + eps, b - eps])), dtype=float), vehicle), dtype=float)
-            dev[p] = max(float(np.max(np.abs(f - mean))), float(np.max(np.abs(f_end - mean))))
+            dev[p] = float(np.max(np.abs(f_p - mean)))
             psi_x.append(x)
             psi_v.append(psi)
     force = np.asarray(grade_resistance(grad, vehicle), dtype=float) + curve_mean

@@ -35,10 +35,11 @@ F < 0 is braking, allowed up to the deceleration limit, met by the electric brak
 coasting, a = 0 is speed holding. The track (``segment.gradient_at``, ``radius_at`` with
 :func:`aalrt.physics.resistance.curve_resistance`, ``speed_limit_at``; the run's constant
 gradient and limit without a profile) is cut into sections of constant track at every breakpoint
-(gradient, curvature piece -- a clothoid in pieces of at most 50 m at its mean curve force --,
-tunnel, speed limit: :mod:`aalrt.driving.track`); the distance grid is uniform within each
-section with a node on every breakpoint, and no edge leaves its section, so every edge is
-costed on the track as it is along it (a wheel force that changes sign at a crest falls on
+(gradient, curvature piece -- a clothoid in pieces of at most 50 m at their mean curve
+force, the deviation from it taken exactly as a potential in the speed coordinate
+z = v^2 + 2 psi(s) / M_ef --, tunnel, speed limit: :mod:`aalrt.driving.track`); the distance
+grid is uniform within each section with a node on every breakpoint, and no edge leaves
+its section, so every edge is costed on the track as it is along it (a wheel force that changes sign at a crest falls on
 two edges, traction and braking each at its own efficiency). Tunnel resistance
 (:func:`aalrt.physics.resistance.tunnel_resistance`) is part of the running resistance inside a
 tunnel. A run of consecutive pieces each shorter than :data:`MERGE_STEPS` distance steps (a

@@ -486,10 +486,11 @@ class _TimeSearch:
 COSTING_TOL = 0.05
 """Largest share [%] of the traction supply energy by which a result's net energy may lie
 below its path re-costed every 0.1 m (:meth:`DrivingResult.recost`) before
-:func:`optimal_run` warns (issue 18's bound). The known case past it: a coast or brake
-edge inside a clothoid, whose curve force the DP takes at its mean over pieces of up to
-:data:`aalrt.driving.track.CLOTHOID_PIECE_M` (Ridge -> Market of
-``data/lines/example_ttobench.json``: 0.68 % at 1 m / 0.05 m/s, 80 s)."""
+:func:`optimal_run` warns (issue 18's bound). The case that passed it: coasts inside a
+clothoid under the former costing (the curve force at its mean over pieces with v^2 linear,
+``aalrt.driving.track.CLOTHOID_BEND = False``; Ridge -> Market of
+``data/lines/example_ttobench.json``: 0.68 % at 1 m / 0.05 m/s, 80 s), exact since
+(:mod:`aalrt.driving.track`)."""
 
 
 class CostingWarning(UserWarning):

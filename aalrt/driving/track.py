@@ -34,8 +34,9 @@ import numpy as np
 from ..physics.resistance import curve_resistance, grade_resistance
 
 CLOTHOID_PIECE_M = 50.0
-"""Longest piece of a clothoid (curvature linear in s) over which the curve force is taken
-at its mean (the force varies by a few per cent of a kN along such a piece). [m]"""
+"""Longest piece of a clothoid (curvature linear in s) over which the DP's tables take the
+curve force at its mean (the force varies by a few per cent of a kN along such a piece; the
+deviation is exact as the potential psi, :data:`CLOTHOID_BEND`). [m]"""
 
 CLOTHOID_BEND = True
 """Cost motions inside clothoids exactly in the coordinate z = v^2 + 2 psi(s) / M_ef (module

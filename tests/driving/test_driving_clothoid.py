@@ -111,3 +111,50 @@ def test_clothoid_potential_vanishes_at_piece_ends_and_is_the_force_deviation():
     # straight track and circular curves: no potential
     flat = track.track_pieces(aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1"), veh)
     assert not flat.bent and np.all(flat.deviation == 0)
+
+
+
+def _sharp_curve_segment():
+    """900 m level: a clothoid from straight track to an 80 m radius over 150 m from 200 m,
+    100 m of that radius, a clothoid back over 150 m; 40 km/h from 150 m to 650 m."""
+    import math
+
+    from aalrt.io.line import Profile, Segment
+    from aalrt.io.vehicle import KMH
+
+    k = 1 / 80.0
+    curv = [[0.0, 0.0, 0.0], [200.0, 0.0, k], [350.0, k, k], [450.0, k, 0.0], [600.0, 0.0, 0.0]]
+    prof = Profile(900.0, np.array([[0.0, 0.0]]),
+                   np.array([[0.0, np.inf], [150.0, 40 * KMH], [650.0, np.inf]]),
+                   np.asarray(curv, dtype=float), np.zeros((0, 3)))
+    low = prof.min_speed_limit()
+    return Segment("sharp curve", "end", 900.0, prof.mean_gradient_deg(), 0, "forward",
+                   None if math.isinf(low) else low, prof)
+
+
+@pytest.mark.parametrize("receptivity", [1.0, 0.0])
+def test_a_sharp_clothoid_is_costed_exactly(receptivity):
+    """Clothoids into and out of an 80 m curve (the curve force varies by 2.2-2.5 kN along
+    each 50 m piece, four times the example line's): the DP's path costs what the DP says --
+    the result and its own sum of its tables -- (the oracle, 0.05 %), within every limit (the
+    rate limits tightened there by the piece's largest deviation from its mean). Grid 5 m /
+    0.2 m/s, no merged sections; running time 1.1 x flat-out (98.0 s). The former costing
+    (``track.CLOTHOID_BEND = False``) reported 0.47 % (receptivity 1) and 0.49 % (0) of |net|
+    less than its path cost here."""
+    veh, seg = aalrt.Vehicle.aalrt(), _sharp_curve_segment()
+    tp = track.track_pieces(seg, veh)
+    assert np.count_nonzero(tp.deviation > 0) == 6 and tp.deviation.max() > 1000.0
+    t = 1.1 * aalrt.driving.flat_out(veh, seg).time_s
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = aalrt.optimal_run(veh, seg, t, receptivity=receptivity, ds=5.0, dv=0.2)
+    assert not [w for w in caught if issubclass(w.category, CostingWarning)]
+    assert res.options["merged_sections"] == 0
+    rc = oracle.recost(veh, seg, res.steps, receptivity)
+    for e in (res.net_energy_J, res.options["dp_net_energy_J"]):
+        rel, _ = oracle.relative_error(e, res.traction_energy_J, rc.net_J)
+        assert abs(rel) <= RTOL, (e / 1e6, rc.net_J / 1e6)
+    lim = rc.limits
+    assert lim["speed_over_limit"] <= 1e-6
+    assert lim["accel_over_limit"] <= 1e-9
+    assert lim["decel_over_limit"] <= 1e-9

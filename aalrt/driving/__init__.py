@@ -39,8 +39,9 @@ gradient and limit without a profile) is cut into sections of constant track at 
 force, the deviation from it carried exactly as a potential in the speed coordinate
 z = v^2 + 2 psi(s) / M_ef --, tunnel, speed limit: :mod:`aalrt.driving.track`); the distance
 grid is uniform within each section with a node on every breakpoint, and no edge leaves
-its section, so every edge is costed on the track as it is along it (a wheel force that changes sign at a crest falls on
-two edges, traction and braking each at its own efficiency). Tunnel resistance
+its section, so every edge is costed on the track as it is along it (a wheel force that
+changes sign at a crest falls on two edges, traction and braking each at its own
+efficiency). Tunnel resistance
 (:func:`aalrt.physics.resistance.tunnel_resistance`) is part of the running resistance inside a
 tunnel. A run of consecutive pieces each shorter than :data:`MERGE_STEPS` distance steps (a
 profile sampled every metre) is joined into one section of at least that length, costed by

@@ -218,9 +218,10 @@ def recost(vehicle, segment, steps, receptivity: float = 1.0, h: float = STEP_M,
     segment : aalrt.Segment
         ``gradient_at``, ``radius_at``, ``in_tunnel_at``, ``speed_limit_at`` and (for the
         breakpoints) ``profile`` are read.
-    steps : pandas.DataFrame or DrivingResult
-        Rows ``s_start, s_end, v_start, v_end`` (a result's ``steps``), v^2 linear in s in
-        each row.
+    steps : pandas.DataFrame, DrivingResult or dict
+        Rows ``s_start, s_end, v_start, v_end`` (a result's ``steps``; of the dict
+        :func:`aalrt.driving.optimal_run_nlp` returns, its ``"steps"``: one row per interval),
+        v^2 linear in s in each row.
     receptivity : float
         Share of the regenerated surplus (after the auxiliaries) the line uses. [-]
     h : float
@@ -235,6 +236,8 @@ def recost(vehicle, segment, steps, receptivity: float = 1.0, h: float = STEP_M,
         ``electric_work_J``, ``friction_work_J``, ``regen_J``, ``used_J``, ``net_J`` and
         ``dt``.
     """
+    if isinstance(steps, dict):  # an optimal_run_nlp result: its intervals
+        steps = steps["steps"]
     if hasattr(steps, "steps"):
         steps = steps.steps
     model = regen_model or vehicle.regen_model

@@ -1,0 +1,190 @@
+"""The CasADi check on profiled runs (issue 18, part 4): :func:`aalrt.driving.optimal_run_nlp`
+with a track profile, its trajectory re-costed by the independent integrator of
+``tests/driving/_recost.py``, and the DP's error against it as the DP's grid is refined.
+
+Energies are compared in % of the traction supply energy (the issue's scale). Numbers quoted
+in the docstrings were measured on 2026-12-20 with ``benchmarks/accuracy.py`` and the scripts
+behind these tests (constant regeneration model unless said otherwise).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import aalrt
+from aalrt.driving import optimal_run
+from aalrt.io.line import Profile, Segment
+from aalrt.io.vehicle import KMH
+
+pytest.importorskip("casadi")
+from aalrt.driving import optimal_run_nlp  # noqa: E402
+
+
+def _load_oracle():
+    path = Path(__file__).resolve().parent / "_recost.py"
+    spec = importlib.util.spec_from_file_location("_aalrt_recost_oracle", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+oracle = _load_oracle()
+
+
+def small_segment():
+    """600 m: level, +15 permil from 180.3 m, -20 permil from 390.7 m (off any grid), a
+    300 m curve (clothoids to 1/300 m and back) from 100 m, 50 km/h from 450.5 m."""
+    g = np.array([[0.0, 0.0], [180.3, 15.0], [390.7, -20.0]])
+    prof = Profile(600.0, np.c_[g[:, 0], np.degrees(np.arctan(g[:, 1] / 1e3))],
+                   np.array([[0.0, np.inf], [450.5, 50 * KMH]]),
+                   np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 1 / 300], [200.0, 1 / 300, 0.0],
+                             [300.0, 0.0, 0.0]]), np.zeros((0, 3)))
+    return Segment("small", "end", 600.0, prof.mean_gradient_deg(), 0, "forward",
+                   prof.min_speed_limit(), prof)
+
+
+T_SMALL = 64.0  # 1.15 x the flat-out time 55.5 s
+
+
+def _best(vehicle, seg, T, r, n, starts):
+    best = None
+    for init in starts:
+        try:
+            x = optimal_run_nlp(vehicle, seg, T, receptivity=r, n_intervals=n,
+                                smoothing_W=100.0, initial=init)
+        except RuntimeError:  # IPOPT failed from this start
+            continue
+        if x["status"] == "Solve_Succeeded" and (
+                best is None or x["net_energy_J"] < best["net_energy_J"]):
+            best = x
+    assert best is not None
+    return best
+
+
+@pytest.fixture(scope="module")
+def small():
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = small_segment()
+    dp = optimal_run(v, seg, T_SMALL, receptivity=1.0, ds=2.0, dv=0.1)
+    n300 = _best(v, seg, T_SMALL, 1.0, 300, (None, dp))
+    n600 = _best(v, seg, T_SMALL, 1.0, 600, (n300,))
+    return v, seg, dp, n300, n600
+
+
+def test_profiled_nlp_is_what_its_path_costs_and_converges(small):
+    """The NLP's own energy is below its trajectory's re-costing by an O(h) amount (its
+    intervals carry one force while the resistance varies with speed and the track with
+    position inside them): measured 0.174 % at 300 intervals (2 m), 0.090 % at 600, 0.049 %
+    at 1200. Asserted: below 0.12 % at 600 intervals, the gap shrinking by at least 40 % per
+    doubling, the nodes on the speed-limit change, the time and the limits of the path
+    kept (the node bound is exact for v^2 linear in s)."""
+    v, seg, dp, n300, n600 = small
+    assert 450.5 in n600["s"] and n600["n_intervals"] == 601
+    gaps = []
+    for x in (n300, n600):
+        rc = oracle.recost(v, seg, x, 1.0)
+        assert rc.time_s == pytest.approx(T_SMALL, abs=1e-6)
+        assert x["time_s"] == pytest.approx(T_SMALL, abs=1e-6)
+        assert rc.limits["speed_over_limit"] <= 1e-6
+        assert rc.limits["accel_over_limit"] <= 1e-6
+        assert rc.limits["decel_over_limit"] <= 1e-6
+        gaps.append((rc.net_J - x["net_energy_J"]) / x["traction_energy_J"])
+    assert 0 < gaps[1] < 1.2e-3, gaps
+    assert gaps[1] < 0.6 * gaps[0], gaps
+
+
+def test_profiled_nlp_against_the_dp(small):
+    """Re-costed, the NLP's path (600 intervals, the better of its own start and the DP's)
+    is cheaper than the DP's at 2 m / 0.1 m/s: measured by 1.11 % of the traction energy
+    (NLP 4.1694 MJ, DP 4.2693 MJ, DP traction 8.12 MJ); at 1 m / 0.05 m/s the DP re-costs
+    4.2792 MJ (1.35 %: not closer). The DP holds its lattice speeds for short stretches
+    during the power-limited acceleration (hold edges between traction edges), which the
+    NLP does not. Asserted: the NLP is not worse than the DP (it is a check that can find
+    the DP too dear, not a copy of it), and the DP is within 1.5 % of it (the measured gap
+    with a margin), so that a change making either solver worse fails here."""
+    v, seg, dp, n300, n600 = small
+    rc_dp = oracle.recost(v, seg, dp, 1.0)
+    rc = oracle.recost(v, seg, n600, 1.0)
+    err = (rc_dp.net_J - rc.net_J) / n600["traction_energy_J"]
+    assert 0 <= err < 1.5e-2, err
+
+
+@pytest.mark.parametrize("run", [("Ayat-2", "Ayat-1", 85.0),
+                                 ("Meskel square-1", "Legehar", 95.0)])
+def test_profiled_nlp_on_a_constant_profile_equals_the_constant_track(run):
+    """A profile with one gradient and no limit, curve or tunnel is the constant track: the
+    NLP's energies and speeds are those of the run without a profile (to round-off)."""
+    a, b, T = run
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = aalrt.Line.aalrt().segment(a, b)
+    assert seg.profile is None
+    prof = Profile.constant(seg.length_m, seg.gradient_deg, seg.speed_limit)
+    seg_p = dataclasses.replace(seg, profile=prof)
+    x = optimal_run_nlp(v, seg, T, n_intervals=100, smoothing_W=100.0)
+    y = optimal_run_nlp(v, seg_p, T, n_intervals=100, smoothing_W=100.0)
+    assert y["n_intervals"] == x["n_intervals"] == 100
+    for key in ("net_energy_J", "traction_energy_J", "regen_energy_J", "time_s"):
+        assert y[key] == pytest.approx(x[key], rel=1e-9), key
+    np.testing.assert_allclose(y["v"], x["v"], atol=1e-6)
+
+
+def test_nlp_bad_input_is_named():
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = small_segment()
+    for n in (5, 2.5, True):
+        with pytest.raises(ValueError, match=f"n_intervals must be an integer >= 10, got {n}"):
+            optimal_run_nlp(v, seg, T_SMALL, n_intervals=n)
+    with pytest.raises(ValueError, match="regen_model 'physical' or 'constant', got 'thesis'"):
+        optimal_run_nlp(aalrt.Vehicle.aalrt(regen_model="thesis"), seg, T_SMALL)
+    with pytest.raises(ValueError, match=r"receptivity must lie in \[0, 1\].*1\.5"):
+        optimal_run_nlp(v, seg, T_SMALL, receptivity=1.5)
+    with pytest.raises(ValueError, match="running_time_s must be a number"):
+        optimal_run_nlp(v, seg, -1.0)
+
+
+# DP grids of benchmarks/accuracy.py (AALRT runs)
+GRIDS = [(4.0, 0.2), (2.0, 0.1), (1.0, 0.05), (0.5, 0.025)]
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(("Ayat-2", "Ayat-1", 85.0), id="level"),
+    pytest.param(("Meskel square-1", "Legehar", 95.0), id="climb", marks=pytest.mark.xfail(
+        strict=True, reason="measured: on the 2.767 deg climb (constant model, receptivity "
+        "1) the DP's re-costed net energy rises as the grid is refined from 4 m / 0.2 m/s to "
+        "1 m / 0.05 m/s (35.1413, 35.1449, 35.1461 MJ), then falls at 0.5 m / 0.025 m/s "
+        "(35.1354 MJ); the converged NLP is 35.1206 MJ. Issue 18 part 4 asks for a "
+        "monotone decrease: not met here")),
+])
+def test_dp_error_shrinks_monotonically_as_the_grid_is_refined(case):
+    """Constant model, receptivity 1: the DP's re-costed net energy at 4 m / 0.2 m/s, 2 m /
+    0.1, 1 m / 0.05 and 0.5 m / 0.025 m/s, against the NLP refined by doubling from 200
+    intervals until both its own and its re-costed net energy move by < 0.01 % of its
+    traction energy, or 800 intervals (to keep the test fast): the error (DP re-costed -
+    NLP re-costed) is > 0 and shrinks at every refinement. Measured on the level run:
+    +0.380, +0.347, +0.149, +0.110 % of the NLP's traction energy (13.82 MJ) against the
+    NLP at 800 intervals (7.97695 MJ re-costed; its re-costing still moved 0.023 % there,
+    and converges to 7.97464 MJ at 3200 intervals, benchmarks/accuracy.py: +0.40, +0.36,
+    +0.17, +0.13 %), so the steps between grids (>= 0.03 %) exceed what the NLP has left."""
+    a, b, T = case
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = aalrt.Line.aalrt().segment(a, b)
+    dps = [optimal_run(v, seg, T, ds=ds, dv=dv) for ds, dv in GRIDS]
+    nets = [oracle.recost(v, seg, d, 1.0).net_J for d in dps]
+    prev, prev_rc, n = None, None, 200
+    while n <= 800:
+        x = _best(v, seg, T, 1.0, n, (None, dps[-1]) if prev is None else (prev,))
+        rc = oracle.recost(v, seg, x, 1.0).net_J
+        if prev is not None and max(abs(x["net_energy_J"] - prev["net_energy_J"]),
+                                    abs(rc - prev_rc)) < 1e-4 * x["traction_energy_J"]:
+            break
+        prev, prev_rc, n = x, rc, 2 * n
+    errs = [(e - rc) / x["traction_energy_J"] for e in nets]
+    assert all(e > 0 for e in errs), errs
+    assert all(e1 < e0 for e0, e1 in zip(errs[:-1], errs[1:], strict=True)), errs

@@ -215,7 +215,8 @@ def run_case(name, model, r, quick, tol, max_n, oracle, budget):
         print(f"  nlp {row['n_intervals']}: {row.get('own_net_MJ', math.nan):.5f} MJ "
               f"(re-costed {row.get('recost_net_MJ', math.nan):.5f}) in "
               f"{row['seconds']:.2f} s", flush=True)
-    ref = nlp[-1] if "own_net_MJ" in nlp[-1] else None
+    solved = [row for row in nlp if "own_net_MJ" in row]
+    ref = solved[-1] if solved else None  # the finest level IPOPT solved
     rows = []
     for _, row in dps:
         if ref is not None:

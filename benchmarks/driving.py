@@ -13,7 +13,7 @@ beside it (``target_s``, ``target_GB``) and whether it was met:
 * ``intercity``: ``../shared/ttobench/tracks/00_var_gradient_minusplus_6.json`` (48.5 km)
   with ``CH_Stadler_KISS_SBB``, 1.1 x its flat-out time, at the grid ``--intercity-grid``
   (the 1 m grid would need about 38 M nodes). Target: <= 2 s and <= 2 GB (within 0.1 % of
-  the converged NLP: not measured here; the NLP check takes constant-gradient runs only).
+  the converged NLP: not measured here, see ``benchmarks/accuracy.py``).
 * ``stgallen``: every section of ``CH_StGallen_Wil_Journey_01`` on its track and train at
   its maximum running time, at the grid ``--intercity-grid``. Target: <= 10 s in all.
 * ``casadi`` (``--nlp``): CasADi + IPOPT (``optimal_run_nlp``, 400 intervals, the better of

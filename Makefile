@@ -70,7 +70,7 @@ bench: $(STAMP) $(BENCH_PY)
 	mkdir -p results
 	$(PY) benchmarks/braking.py
 	$(PY) benchmarks/driving.py
-	$(PY) benchmarks/accuracy.py
+	$(PY) benchmarks/accuracy.py --nlp-budget 300 --max-intervals 3200
 	$(PY) benchmarks/supply.py
 	$(PY) benchmarks/clothoid.py
 	$(PY) benchmarks/service_day.py

@@ -5,6 +5,7 @@ CasADi/IPOPT (:func:`optimal_run_nlp`).
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -19,6 +20,7 @@ from ..physics.resistance import (
 )
 from .result import DrivingResult
 from .search import _check_boundary, _check_inputs
+from .track import fine_recost
 
 QUAD_STEP_M = 0.1
 """Largest step of the midpoint quadrature of the track forces over an interval. [m]"""
@@ -159,7 +161,12 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
         time_s, net_energy_J, traction_energy_J, regen_energy_J, solve_s, status, s, v,
         v_start_m_s, v_end_m_s, kinetic_change_J, n_intervals (with the limit nodes), and
         ``steps``: one row per interval (s_start, s_end, v_start, v_end, the three forces,
-        dt), v^2 linear in s in each, the frame an independent re-costing reads.
+        dt), v^2 linear in s in each, the frame an independent re-costing reads;
+        ``recost_net_energy_J`` and ``recost_traction_energy_J``: that path re-costed as a
+        DP result's is (:func:`aalrt.driving.track.fine_recost`, every 0.1 m, the track
+        where the train is), the cost of a real trajectory. The NLP's own energies take
+        each interval's forces at its mean speed and lie below it by up to about 0.2 % of
+        the traction energy at a few hundred intervals, shrinking as they are refined.
     """
     import time as _time
 
@@ -294,12 +301,17 @@ def optimal_run_nlp(vehicle: Vehicle, segment: Segment, running_time_s: float,
     aux_e, _, used_line = split_regen(p, vehicle, r)
     traction = float(np.sum(fts * h) / eta)
     used_e = float(np.sum((aux_e + used_line) * dts))
+    steps = pd.DataFrame({
+        "s_start": s_nodes[:-1], "s_end": s_nodes[1:], "v_start": vv[:-1], "v_end": vv[1:],
+        "traction_force_N": fts, "electric_force_N": fes,
+        "friction_force_N": np.asarray(sol.value(ff)).ravel(), "dt": dts})
+    # the path as a DP result's is re-costed: every 0.1 m, the track where the train is
+    rc = fine_recost(SimpleNamespace(steps=steps, segment=segment, vehicle=vehicle,
+                                     receptivity=r))
     return dict(time_s=float(np.sum(dts)), net_energy_J=traction - used_e,
                 traction_energy_J=traction, regen_energy_J=float(np.sum(p * dts)),
                 objective_J=float(sol.value(opti.f)) * 1e6, solve_s=solve_s,
                 status=sol.stats()["return_status"], s=s_nodes, v=vv, v_start_m_s=v_s,
                 v_end_m_s=v_e, kinetic_change_J=0.5 * m * (v_e**2 - v_s**2),
-                n_intervals=n, steps=pd.DataFrame({
-                    "s_start": s_nodes[:-1], "s_end": s_nodes[1:], "v_start": vv[:-1],
-                    "v_end": vv[1:], "traction_force_N": fts, "electric_force_N": fes,
-                    "friction_force_N": np.asarray(sol.value(ff)).ravel(), "dt": dts}))
+                n_intervals=n, steps=steps, recost_net_energy_J=rc["net_energy_J"],
+                recost_traction_energy_J=rc["traction_energy_J"])

@@ -96,6 +96,9 @@ def test_profiled_nlp_is_what_its_path_costs_and_converges(small):
         assert rc.limits["accel_over_limit"] <= 1e-6
         assert rc.limits["decel_over_limit"] <= 1e-6
         gaps.append((rc.net_J - x["net_energy_J"]) / x["traction_energy_J"])
+        # the package's own re-costing of the NLP's path (fine_recost) is the oracle's, to
+        # the two integrators' difference (1e-5 of the traction energy)
+        assert abs(x["recost_net_energy_J"] - rc.net_J) < 1e-5 * x["traction_energy_J"]
     assert 0 < gaps[1] < 1.2e-3, gaps
     assert gaps[1] < 0.6 * gaps[0], gaps
 

@@ -139,13 +139,12 @@ class _Graph:
         g_brk = float(grad_mid[int(np.argmax(self.track_force_mid))])
         tf_set = sorted({tf_min, tf_max, float(np.mean(self.track_force_mid))})
         jj = np.arange(J)
-        extra = [[] for _ in range(J)]  # (k, d) per level from the curves below
+        extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
 
         def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
             k = np.ceil(dist / self.ds - 1e-9)
             sel = np.isfinite(k) & (k > 1) & (k <= max_span)  # k = 1: edges (a)
-            for j_, k_ in zip(j_idx[sel].tolist(), k[sel].astype(int).tolist(), strict=True):
-                extra[j_].append((k_, d_))
+            extra.append((j_idx[sel], k[sel].astype(np.int64), d_))
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
         # speed steps per span where the coast is fast, on descents)
@@ -190,23 +189,36 @@ class _Graph:
 
         slow = _spans(max_span, 12)
         ds_reach = float(np.max(self.section_ds))
-        edges = []
-        for j in range(J):
-            va = self.v[j]
-            # (a) every speed step within reach over one distance step
-            hi = min(int(math.floor(math.sqrt(va**2 + 2 * a_up * ds_reach) / dv)), J - 1) - j
-            lo = j - int(math.ceil(math.sqrt(max(va**2 - 2 * a_dn * ds_reach, 0.0)) / dv))
-            row = [(1, d) for d in range(-max(lo, 0), max(hi, 0) + 1)]
-            for k in slow:  # (d) one speed step over k distance steps: the slow rates
-                row += [(k, d) for d in (1, -1) if 0 <= j + d < J]
-                if k in (3, 5):
-                    row += [(k, d) for d in (2, -2) if 0 <= j + d < J]
-            row += extra[j]
-            row = list(dict.fromkeys(row))
-            edges.append(row)
+        # every level's row of edges, in this order, each (k, d) kept where it first comes:
+        # (a) every speed step within reach over one distance step
+        hi_a = np.minimum(np.floor(np.sqrt(self.v**2 + 2 * a_up * ds_reach) / dv).astype(
+            np.int64), J - 1) - jj
+        lo_a = jj - np.ceil(np.sqrt(np.maximum(self.v**2 - 2 * a_dn * ds_reach, 0.0))
+                            / dv).astype(np.int64)
+        n_a = np.maximum(hi_a, 0) + np.maximum(lo_a, 0) + 1
+        j_a = np.repeat(jj, n_a)
+        parts = [(j_a, np.ones(j_a.size, dtype=np.int64),
+                  np.arange(j_a.size) - np.repeat(np.cumsum(n_a) - n_a, n_a)
+                  - np.repeat(np.maximum(lo_a, 0), n_a))]
+        # (d) one speed step over k distance steps: the slow rates
+        for k in slow:
+            for d in ((1, -1, 2, -2) if k in (3, 5) else (1, -1)):
+                parts.append((jj, np.full(J, k, dtype=np.int64), np.full(J, d, dtype=np.int64)))
+        parts += [(j_, k_, np.full(j_.size, d_, dtype=np.int64)) for j_, k_, d_ in extra]
+        ej = np.concatenate([p[0] for p in parts])
+        ek = np.concatenate([p[1] for p in parts])
+        ed = np.concatenate([p[2] for p in parts])
+        keep = (ej + ed >= 0) & (ej + ed < J)
+        ej, ek, ed = ej[keep], ek[keep], ed[keep]
+        order = np.argsort(ej, kind="stable")  # by level, then as made
+        ej, ek, ed = ej[order], ek[order], ed[order]
+        code = (ej * (int(ek.max()) + 1) + ek) * (2 * J + 1) + ed + J
+        _, first = np.unique(code, return_index=True)
+        first = np.sort(first)
+        ej, ek, ed = ej[first], ek[first], ed[first]
         # speed levels in blocks, each with the edge table padded to its own widest row (one
         # block on small grids, where numpy's per-call overhead outweighs the padding)
-        counts = np.array([len(r) for r in edges])
+        counts = np.bincount(ej, minlength=J)
         self.blocks, start = [], 0
         for j in range(1, J + 1):
             if j == J or (J > 150 and counts[j] < 0.8 * counts[start:j].max()):
@@ -216,9 +228,8 @@ class _Graph:
         K = np.ones((J, E), dtype=np.int64)
         D = np.zeros((J, E), dtype=np.int64)
         valid = np.zeros((J, E), dtype=bool)
-        for j, row in enumerate(edges):
-            arr = np.asarray(row, dtype=np.int64)
-            K[j, :len(row)], D[j, :len(row)], valid[j, :len(row)] = arr[:, 0], arr[:, 1], True
+        col = np.arange(ej.size) - (np.cumsum(counts) - counts)[ej]
+        K[ej, col], D[ej, col], valid[ej, col] = ek, ed, True
         self.K, self.D, self.valid = K, D, valid
         self.counts = counts.astype(np.int64)  # edges of each speed level (the first ones)
         self.widths = [int(counts[a:b].max()) for a, b in self.blocks]
@@ -274,12 +285,17 @@ class _Graph:
                             for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
         self.kept = None  # the tables of a pass solved with keep=True (deviations)
 
-    def solve(self, lam, w_energy=1.0, keep=False):
+    def solve(self, lam, w_energy=1.0, keep=False, window=None):
         """One backward DP pass minimising w_energy * cost + lam * time.
 
         Returns (path as list of (i, j, k, d, mode), objective). ``keep``: store the value
-        function, the policy and the policy's time-to-go for :meth:`deviations`."""
+        function, the policy and the policy's time-to-go for :meth:`deviations`. ``window``:
+        (lo, hi), the speed levels lo[i] <= j <= hi[i] of stage i the pass visits (the
+        others: value inf), by default every level."""
         N, J = self.N, self.J
+        if window is None:
+            window = self.full_window()
+        lo, hi = window
         V = np.full((N + 1 + self.kmax) * J, np.inf)
         V[N * J + self.j_end] = 0.0
         W, fast = [], []
@@ -297,8 +313,8 @@ class _Graph:
             if getattr(self, "offset32", None) is None:  # narrower copies: less memory
                 self.offset32, self.K32 = self.offset.astype(np.int32), self.K.astype(np.int32)
             _dp_kernel.backward(V, Wst, self.offset32, self.counts, self.K32, rows,
-                                self.remaining, self.kmax, ok, masked, N, J, choice)
-            return self._finish(V, choice, fast, keep, lam, Wst)
+                                self.remaining, self.kmax, ok, masked, N, J, choice, lo, hi)
+            return self._finish(V, choice, fast, keep, lam, Wst, window)
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
@@ -308,21 +324,39 @@ class _Graph:
         for i in range(N - 1, -1, -1):
             base = i * J
             masks = cut.get(int(rem[i]))
+            lo_i, hi_i = int(lo[i]), int(hi[i]) + 1
             for q, (a, b, off, Wb, flat) in enumerate(blocks):
-                cand = Wb[rows[i]] + V[base + off]
-                if masks is not None:
-                    cand[masks[q]] = np.inf
+                x, y = max(a, lo_i) - a, min(b, hi_i) - a  # the window's rows of the block
+                if x >= y:
+                    continue
+                if x == 0 and y == b - a:
+                    cand = Wb[rows[i]] + V[base + off]
+                    if masks is not None:
+                        cand[masks[q]] = np.inf
+                else:
+                    cand = Wb[rows[i]][x:y] + V[base + off[x:y]]
+                    if masks is not None:
+                        cand[masks[q][x:y]] = np.inf
                 arg = cand.argmin(axis=1)
-                V[base + a:base + b] = cand.ravel()[flat + arg]
-                choice[i, a:b] = arg
+                V[base + a + x:base + a + y] = cand.ravel()[flat[:y - x] + arg]
+                choice[i, a + x:a + y] = arg
             if masked[i]:  # nodes over a speed limit (and the ends' nonzero speeds)
                 V[base:base + J][~ok[i]] = np.inf
-        return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None)
+        return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None,
+                            window)
 
-    def _finish(self, V, choice, fast, keep, lam, Wst):
-        """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``) and the
-        path from the start node."""
+    def full_window(self):
+        """Every speed level at every stage: (lo, hi) for :meth:`solve`."""
+        if getattr(self, "_full_window", None) is None:
+            self._full_window = (np.zeros(self.N + 1, dtype=np.int64),
+                                 np.full(self.N + 1, self.J - 1, dtype=np.int64))
+        return self._full_window
+
+    def _finish(self, V, choice, fast, keep, lam, Wst, window):
+        """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``, in the
+        pass's window) and the path from the start node."""
         N, J, rows = self.N, self.J, self.row_of_stage
+        lo, hi = window
         obj = V[self.j_start]
         if not np.isfinite(obj):
             raise ValueError(
@@ -337,13 +371,13 @@ class _Graph:
             tpol[N * J + self.j_end] = 0.0
             Tst = np.stack(tt)
             if _dp_kernel.enabled():
-                _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J)
+                _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J, lo, hi)
             else:
-                jj = np.arange(J)
                 for i in range(N - 1, -1, -1):
-                    e = choice[i]
+                    jj = np.arange(lo[i], hi[i] + 1)
+                    e = choice[i, lo[i]:hi[i] + 1]
                     nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
-                    tpol[i * J:(i + 1) * J] = tt[rows[i]][jj, e] + tpol[nxt]
+                    tpol[i * J + lo[i]:i * J + hi[i] + 1] = tt[rows[i]][jj, e] + tpol[nxt]
             self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=Wst,
                              T=Tst, tpol=tpol)
         path, i, j = [], 0, self.j_start

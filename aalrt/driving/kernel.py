@@ -67,16 +67,22 @@ def mode0_table(*args):
     return _load()["mode0_table"](*args)
 
 
-def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice):
-    """The backward pass: for i = N-1 .. 0 and every speed level j, the edge e minimising
-    W[rows[i], j, e] + V[i J + offset[j, e]] over the row's ``counts[j]`` edges (edges with
-    K[j, e] > rem[i], leaving the section, excluded); V and ``choice`` filled in place."""
+def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice,
+              lo, hi):
+    """The backward pass: for i = N-1 .. 0 and every speed level j in the window
+    lo[i] <= j <= hi[i], the edge e minimising W[rows[i], j, e] + V[i J + offset[j, e]] over
+    the row's ``counts[j]`` edges (edges with K[j, e] > rem[i], leaving the section,
+    excluded); V and ``choice`` filled in place (V inf, choice 0 outside the window)."""
     inf = float("inf")
     for i in range(N - 1, -1, -1):
         base = i * J
         r = rows[i]
         ri = rem[i]
-        for j in range(J):
+        for j in range(lo[i]):
+            V[base + j] = inf
+        for j in range(hi[i] + 1, J):
+            V[base + j] = inf
+        for j in range(lo[i], hi[i] + 1):
             n = counts[j]
             if n == 0:
                 V[base + j] = inf
@@ -107,11 +113,12 @@ def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, c
                     V[base + j] = inf
 
 
-def _time_to_go(tpol, T, K, D, rows, choice, N, J):
-    """The policy's time-to-go: tpol[i J + j] = T[rows[i], j, e] + tpol[next node]."""
+def _time_to_go(tpol, T, K, D, rows, choice, N, J, lo, hi):
+    """The policy's time-to-go: tpol[i J + j] = T[rows[i], j, e] + tpol[next node], for the
+    levels lo[i] <= j <= hi[i] of the pass's window (the others left as they are)."""
     for i in range(N - 1, -1, -1):
         r = rows[i]
-        for j in range(J):
+        for j in range(lo[i], hi[i] + 1):
             e = choice[i, j]
             nxt = (i + K[j, e]) * J + j + D[j, e]
             tpol[i * J + j] = T[r, j, e] + tpol[nxt]

@@ -115,7 +115,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
                 regen_model: str | None = None, time_tol_s: float = 0.02,
                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
                 max_passes: int = 30, v_start: float = 0.0,
-                v_end: float = 0.0) -> DrivingResult:
+                v_end: float = 0.0, band: bool = True) -> DrivingResult:
     """Energy-optimal driving of one run (exact DP over position; module docstring).
 
     ``v_start``, ``v_end``: speeds at the run's start and end [m/s] (0: standstill, the
@@ -155,6 +155,10 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
         First multiplier where no coarser grid gives one. [J/s]
     max_passes : int
         DP passes at most in the multiplier search. [-]
+    band : bool
+        The search's passes on the grid visit only a band of speeds around the coarse
+        grid's optimum at the same multiplier, widened until the path touches no edge of it
+        (:class:`_Band`); False: every node of the grid in every pass. [-]
 
     Returns
     -------
@@ -174,7 +178,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
         path, _ = g.solve(lam)
         opts.update(lagrange_multiplier=lam, duality_gap_bound_J=0.0, passes=1)
         return _result(g, path, "optimal", r, opts)
-    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess), band=band)
     path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
     opts.update(info)
     res = _result(g, path, "optimal", r, opts)
@@ -188,7 +192,8 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
                  regen_model: str | None = None, time_tol_s: float = 0.02,
                  gap_tol: float = 1e-3, lam_guess: float = 3e5,
                  max_passes: int = 30, at_least_minimum: bool = False,
-                 v_start: float = 0.0, v_end: float = 0.0) -> list[DrivingResult]:
+                 v_start: float = 0.0, v_end: float = 0.0,
+                 band: bool = True) -> list[DrivingResult]:
     """:func:`optimal_run` at several running times of one run, sharing the grid, the edge
     tables and every DP pass (each pass is a point of the lower hull that serves all
     targets). Same parameters, and ``at_least_minimum``: a target below the grid's minimum
@@ -202,7 +207,7 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
     _check_boundary(vehicle, segment, v_start, v_end)
     g = _graph(vehicle, segment, r, ds, dv, max_span, regen_model, v_start, v_end)
     bounds = _boundary_used(g, v_start, v_end)
-    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess))
+    search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess), band=band)
     out = []
     for T in times:
         if at_least_minimum and (search.fast is not None or T < search.guess_t_fast() + 1.0):
@@ -234,6 +239,7 @@ class _CoarseGuess:
         gc = _Graph(g.vehicle, g.segment, ds, dv, g.receptivity, max_span, dv_fine=dv,
                     v_start=g.v[g.j_start], v_end=g.v[g.j_end])
         self.search = _TimeSearch(gc, lam_guess)
+        self.paths = {}  # (lam, w_energy) -> coarse paths (paths_at)
 
     @classmethod
     def make(cls, g, max_span, lam_guess, factor=4):
@@ -249,6 +255,41 @@ class _CoarseGuess:
         except ValueError:  # below the coarse grid's minimum time: start near flat-out
             return 1e7
         return max(info["lagrange_multiplier"], 0.0)
+
+    def fresh(self):
+        """A guess on the same coarse grid with a search of its own, as new."""
+        out = object.__new__(_CoarseGuess)
+        out.search = _TimeSearch(self.search.g, self.search.lam_guess)
+        out.paths = {}
+        return out
+
+    def paths_at(self, lam, w_energy=1.0):
+        """Coarse optima near lam: the coarse search's pass at lam, or its two passes
+        bracketing lam, or else a pass of its own at lam (not one of the search's points, so
+        that its guesses stay as they were); [] where the coarse grid has no feasible
+        path."""
+        key = (float(lam), float(w_energy))
+        if key in self.paths:
+            return self.paths[key]
+        out = None
+        if w_energy == 1.0:
+            pts = self.search.points
+            same = [p[4] for p in pts if p[0] == lam]
+            below = max((p for p in pts if p[0] < lam), key=lambda p: p[0], default=None)
+            above = min((p for p in pts if p[0] > lam), key=lambda p: p[0], default=None)
+            if same:
+                out = same[:1]
+            elif below is not None and above is not None:
+                out = [below[4], above[4]]
+        elif self.search.fast is not None and (lam, w_energy) == (1.0, 1e-9):
+            out = [self.search.fast[2]]
+        if out is None:
+            try:
+                out = [self.search.g.solve(lam, w_energy=w_energy)[0]]
+            except ValueError:
+                out = []
+        self.paths[key] = out
+        return out
 
     def time_at(self, lam):
         """The coarse optimum's running time at lam [s], or None where the coarse grid has
@@ -303,6 +344,100 @@ def _warn_time(res, T, time_tol_s):
             f"meet it)", UserWarning, stacklevel=3)
 
 
+BAND_DV = 0.75
+"""Half-width of the speed band of a banded pass (:class:`_Band`) around the coarse
+grid's optimum at the same multiplier [m/s] ..."""
+
+BAND_DS = 8.0
+"""... taken over this distance either side of each stage [m]: the band at s holds every
+speed the coarse path has within s +- BAND_DS, widened by +- BAND_DV. Measured on the first
+six runs of Table A.1 (1 m / 0.05 m/s against 4 m / 0.2 m/s, multipliers 0 .. 1e6 J/s):
+the fine optimum lies at most 0.41 m/s outside the band of half-width 0."""
+
+
+def _path_nodes(g, path):
+    """Positions [m] and speeds [m/s] of a path's nodes (its start and every edge's end)."""
+    i = np.array([p[0] for p in path] + [g.N])
+    j = np.array([p[1] for p in path] + [path[-1][1] + path[-1][3]])
+    return i, j
+
+
+class _Band:
+    """Speed windows for the fine grid's passes from the coarse grid's optimum at the same
+    multiplier (or the two coarse optima the coarse search found on either side of it,
+    :meth:`_CoarseGuess.paths_at`): a pass visits only the speed levels within
+    :data:`BAND_DV` of the coarse paths' speeds near each stage (:data:`BAND_DS`), about a
+    fifth of the grid's nodes on the AALRT runs.
+
+    The checks: a banded pass is kept only when its optimal path touches no edge of its
+    window (no node of it on the window's lowest or highest level where the level beyond is
+    a speed the grid allows there); else the band is doubled in speed and distance and the
+    pass repeated, up to the whole grid. And a search whose result the banded passes do not
+    certify (its duality-gap bound above ``gap_tol``: the deviations from a pass, which
+    cannot leave its band, may then be what the result rests on) is repeated on the whole
+    grid (:meth:`_TimeSearch.meet`). A path touching no edge is optimal among the paths
+    within the band, not provably among all: how often the band changes a result is
+    measured on every run of Table A.1 (``benchmarks/band.py``); pass ``band=False`` for
+    the whole grid in every pass."""
+
+    def __init__(self, g, coarse):
+        self.g, self.coarse = g, coarse
+        self.widened = 0  # passes repeated with a wider band
+
+    def window(self, cpath, scale):
+        """(lo, hi) speed levels per stage: the coarse path's speeds at each stage (v^2
+        linear in s along a constant-rate edge; between that and the higher end speed along
+        the others, which reach it sooner), their least and greatest within +-
+        BAND_DS x scale, widened by BAND_DV x scale."""
+        g = self.g
+        gc = self.coarse.search.g
+        p = np.asarray([x[:5] for x in cpath], dtype=np.int64)
+        s0, s1 = gc.s[p[:, 0]], gc.s[p[:, 0] + p[:, 2]]
+        v0, v1 = gc.v[p[:, 1]], gc.v[p[:, 1] + p[:, 3]]
+        n = np.clip(np.searchsorted(s0, g.s, "right") - 1, 0, len(p) - 1)
+        x = np.clip((g.s - s0[n]) / (s1[n] - s0[n]), 0.0, 1.0)
+        v_lin = np.sqrt(np.maximum(v0[n] ** 2 + (v1[n] ** 2 - v0[n] ** 2) * x, 0.0))
+        v_max = np.where((p[n, 4] == 0) | (p[n, 3] == 0), v_lin, np.maximum(v0[n], v1[n]))
+        k = max(int(math.ceil(BAND_DS * scale / g.ds)), 1)
+        win = np.lib.stride_tricks.sliding_window_view
+        lo = win(np.pad(v_lin, k, mode="edge"), 2 * k + 1).min(axis=1)
+        hi = win(np.pad(v_max, k, mode="edge"), 2 * k + 1).max(axis=1)
+        dvb = BAND_DV * scale
+        lo = np.clip(np.floor((lo - dvb) / g.dv + 1e-9), 0, g.J - 1).astype(np.int64)
+        hi = np.clip(np.ceil((hi + dvb) / g.dv - 1e-9), 0, g.J - 1).astype(np.int64)
+        lo[0] = min(lo[0], g.j_start)
+        hi[0] = max(hi[0], g.j_start)
+        return lo, hi
+
+    def touched(self, path, window):
+        """Whether a node of ``path`` lies on an edge of ``window`` that binds (the level
+        beyond it allowed at that stage)."""
+        lo, hi = window
+        i, j = _path_nodes(self.g, path)
+        ok = self.g.node_ok
+        down = (j == lo[i]) & (j > 0) & ok[i, np.maximum(j - 1, 0)]
+        up = (j == hi[i]) & (j < self.g.J - 1) & ok[i, np.minimum(j + 1, self.g.J - 1)]
+        return bool(np.any(down | up))
+
+    def solve(self, lam, w_energy=1.0, keep=False):
+        """:meth:`_Graph.solve` in the band, widened until its path touches no edge."""
+        g = self.g
+        cpaths = self.coarse.paths_at(lam, w_energy)
+        scale = 1.0
+        while cpaths and BAND_DV * scale < g.v_top:
+            wins = [self.window(p, scale) for p in cpaths]
+            win = (np.min([w[0] for w in wins], axis=0), np.max([w[1] for w in wins], axis=0))
+            try:
+                path, obj = g.solve(lam, w_energy=w_energy, keep=keep, window=win)
+            except ValueError:  # no path within the band: a wider one
+                path = None
+            if path is not None and not self.touched(path, win):
+                return path, obj
+            self.widened += 1
+            scale *= 2.0
+        return g.solve(lam, w_energy=w_energy, keep=keep)
+
+
 LAM_MAX = 1e8
 """Multiplier [J/s] past which the search takes the minimum-time pass (flat-out driving)."""
 
@@ -316,8 +451,12 @@ class _TimeSearch:
     ``guess`` maps a target time to a first multiplier (from a coarser grid's search).
     """
 
-    def __init__(self, g, lam_guess, guess=None):
+    def __init__(self, g, lam_guess, guess=None, band=False):
         self.g, self.lam_guess, self.guess = g, float(lam_guess), guess
+        # the fine passes in a band around the coarse optimum (_Band), where there is one
+        self.band = _Band(g, guess) if band and guess is not None else None
+        self.history = []  # the arguments of every search (meet), with a band
+        self.shadow = None  # the search of the whole grid where the band fails (meet)
         self.points = []  # (lam, t, c, L(lam), path) of every pass
         self.passes = 0
         self.fast = None  # (t, c, path) of the minimum-time pass, computed when needed
@@ -335,14 +474,19 @@ class _TimeSearch:
     def t_fast(self):
         """The grid's minimum running time (one DP pass minimising time). [s]"""
         if self.fast is None:
-            p_fast, _ = self.g.solve(1.0, w_energy=1e-9)
+            p_fast, _ = self._solve(1.0, w_energy=1e-9)
             self.passes += 1
             t, c = self.g.totals(p_fast)
             self.fast = (t, c, p_fast)
         return self.fast[0]
 
+    def _solve(self, lam, w_energy=1.0, keep=False):
+        if self.band is not None:
+            return self.band.solve(lam, w_energy=w_energy, keep=keep)
+        return self.g.solve(lam, w_energy=w_energy, keep=keep)
+
     def _eval(self, lam):
-        path, obj = self.g.solve(lam, keep=True)
+        path, obj = self._solve(lam, keep=True)
         self.passes += 1
         t, c = self.g.totals(path)
         self.points.append((lam, t, c, obj, path))
@@ -362,7 +506,44 @@ class _TimeSearch:
     def meet(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
         """The cheapest path found with time <= T, and its diagnostics; a T below the grid's
         minimum running time by at most :data:`LATE_TOL` of it gets the minimum-time path
-        (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum."""
+        (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum.
+
+        With a band (:class:`_Band`): a target whose banded search ends with its
+        duality-gap bound above ``gap_tol`` (or raises) is searched again on the whole grid,
+        by a search of the whole grid kept beside this one (:attr:`shadow`, with a coarse
+        search of its own) that first replays every earlier target it has not seen, so that
+        its result is what the search without the band gives (``info["banded"]``: whether
+        the result came from banded passes; ``info["passes"]`` counts both searches')."""
+        args = (T, time_tol_s, gap_tol, max_passes, deviate)
+        if self.band is None:
+            return self._meet_once(*args)
+        start = self.passes
+        self.history.append(args)
+        try:
+            path, info = self._meet_once(*args)
+            if info["duality_gap_bound_J"] <= gap_tol * self.scale(self.g.totals(path)[1]):
+                info["banded"] = True
+                return path, info
+        except ValueError:
+            pass
+        # the banded passes did not certify the result: the search on the whole grid
+        if self.shadow is None:
+            self.shadow = _TimeSearch(self.g, self.lam_guess, self.guess.fresh())
+            self.replayed = 0
+        sh = self.shadow
+        start_sh = sh.passes
+        for old in self.history[self.replayed:-1]:
+            try:
+                sh.meet(*old)
+            except ValueError:
+                pass
+        self.replayed = len(self.history)
+        path, info = sh.meet(*args)
+        info["passes"] = self.passes - start + sh.passes - start_sh
+        info["banded"] = False
+        return path, info
+
+    def _meet_once(self, T, time_tol_s, gap_tol, max_passes, deviate=True):
         try:
             path, info = self._meet(T, time_tol_s, gap_tol, max_passes, deviate)
         except _TooFast:

@@ -83,12 +83,35 @@ def test_segment_sum_is_numpy_reduceat():
     assert np.array_equal(mine, ref)
 
 
-def _solve_both(g0, g1, monkeypatch, lam, keep=True):
+def _solve_both(g0, g1, monkeypatch, lam, keep=True, window=None):
     monkeypatch.setenv("AALRT_NUMBA", "0")
-    p0, o0 = g0.solve(lam, keep=keep)
+    p0, o0 = g0.solve(lam, keep=keep, window=window)
     monkeypatch.setenv("AALRT_NUMBA", "1")
-    p1, o1 = g1.solve(lam, keep=keep)
+    p1, o1 = g1.solve(lam, keep=keep, window=window)
     return (p0, o0, g0.kept), (p1, o1, g1.kept)
+
+
+def _window(g):
+    """A speed window for a pass (:meth:`_Graph.solve`): no standstill and not the top two
+    levels between the ends."""
+    lo, hi = np.ones(g.N + 1, dtype=np.int64), np.full(g.N + 1, g.J - 3, dtype=np.int64)
+    lo[0] = hi[0] = g.j_start
+    return lo, hi
+
+
+def _same_windowed_pass(g0, g1, monkeypatch, lam):
+    """A pass in :func:`_window`: the same path, objective, value function and time-to-go
+    on both paths, the value inf outside the window, and an objective no lower than the
+    whole grid's."""
+    win = _window(g0)
+    (p0, o0, k0), (p1, o1, k1) = _solve_both(g0, g1, monkeypatch, lam, window=win)
+    assert p0 == p1 and o0 == o1
+    assert np.array_equal(k0["V"], k1["V"]) and np.array_equal(k0["tpol"], k1["tpol"])
+    assert np.array_equal(k0["choice"], k1["choice"])
+    V = k0["V"][:(g0.N + 1) * g0.J].reshape(g0.N + 1, g0.J)
+    assert np.all(np.isinf(V[1:g0.N, 0])) and np.all(np.isinf(V[1:g0.N, -2:]))
+    monkeypatch.setenv("AALRT_NUMBA", "0")
+    assert o0 >= g0.solve(lam)[1]
 
 
 def _same_tables(g0, g1):
@@ -123,6 +146,7 @@ def test_kernels_as_python_match_numpy(monkeypatch, model):
     assert p0 == p1 and o0 == o1
     assert np.array_equal(k0["V"], k1["V"]) and np.array_equal(k0["tpol"], k1["tpol"])
     assert np.array_equal(k0["choice"], k1["choice"])
+    _same_windowed_pass(g0, g1, monkeypatch, 3e5)
 
 
 @needs_numba
@@ -144,6 +168,7 @@ def test_compiled_tables_and_passes_equal_numpy(monkeypatch, case):
         (p0, o0, k0), (p1, o1, k1) = _solve_both(g0, g1, monkeypatch, lam)
         assert p0 == p1 and o0 == o1, lam
         assert np.array_equal(k0["V"], k1["V"]) and np.array_equal(k0["tpol"], k1["tpol"])
+    _same_windowed_pass(g0, g1, monkeypatch, 3e5)
 
 
 @needs_numba
@@ -170,6 +195,7 @@ def test_compiled_run_equals_numpy(monkeypatch, case, model, receptivity, T):
     assert b.net_energy_J == pytest.approx(a.net_energy_J, rel=1e-9, abs=1e-6)
     assert b.time_s == pytest.approx(a.time_s, rel=1e-12)
     assert b.options["passes"] == a.options["passes"]
+    assert b.options.get("banded") == a.options.get("banded")
     assert b.summary()["recost_diff_pct"] == pytest.approx(a.summary()["recost_diff_pct"],
                                                            rel=1e-6, abs=1e-9)
 

@@ -408,3 +408,67 @@ def test_dp_approaches_the_converged_nlp_from_above(line):
     assert abs(nlp[1] - nlp[0]) < 1e-4 * abs(nlp[1])
     assert dp1.net_energy_J > dp05.net_energy_J > nlp[1]
     assert dp1.net_energy_J - nlp[1] < 5e-3 * nlp[1]
+
+
+# ------------------------------------------------------------- the band
+@pytest.mark.parametrize("a,b,f", [("Ayat-2", "Ayat-1", 1.05),
+                                   ("Legehar", "Meskel square-1", 1.1),
+                                   ("Coca cola", "Lideta", 1.1)])
+def test_banded_search_equals_the_whole_grid(line, vehicle, a, b, f):
+    """The fine passes in a band around the coarse optimum (the default) give the whole
+    grid's result: the same net energy (1e-6 J) and running time, from banded passes."""
+    from aalrt.driving.run import simulate_run
+
+    seg = line.segment(a, b)
+    T = f * simulate_run(vehicle, seg, "cbr").time_s
+    full, banded = (optimal_run(vehicle, seg, running_time_s=T, band=x, **GRID)
+                    for x in (False, True))
+    assert banded.net_energy_J == pytest.approx(full.net_energy_J, abs=1e-6)
+    assert banded.time_s == pytest.approx(full.time_s, abs=1e-9)
+    assert banded.options["banded"] and "banded" not in full.options
+
+
+def test_a_band_too_narrow_is_widened(line, vehicle, monkeypatch):
+    """A band of one speed step around the coarse path's speeds at the stage itself is
+    touched by the fine optimum: the pass is repeated in wider bands, and the result is the
+    whole grid's."""
+    from aalrt.driving import search
+
+    seg = line.segment("Ayat-2", "Ayat-1")
+    full = optimal_run(vehicle, seg, running_time_s=85.0, band=False, **GRID)
+    monkeypatch.setattr(search, "BAND_DV", GRID["dv"])
+    monkeypatch.setattr(search, "BAND_DS", 0.0)
+    widened = []
+    orig = search._Band.solve
+
+    def spy(self, *args, **kw):
+        out = orig(self, *args, **kw)
+        widened.append(self.widened)
+        return out
+
+    monkeypatch.setattr(search._Band, "solve", spy)
+    banded = optimal_run(vehicle, seg, running_time_s=85.0, **GRID)
+    assert widened and widened[-1] > 0
+    assert banded.net_energy_J == pytest.approx(full.net_energy_J, abs=1e-6)
+
+
+def test_an_uncertified_banded_search_falls_back_to_the_whole_grid(line, vehicle):
+    """Where the banded passes leave the duality-gap bound above gap_tol, that target is
+    searched again on the whole grid by a search that replays the earlier targets first:
+    every result is the whole grid's search's own (the first and third targets here forced
+    to fall back by a gap tolerance no search meets; the second certified in its band)."""
+    from aalrt.driving.graph import _graph
+    from aalrt.driving.search import _CoarseGuess, _TimeSearch
+
+    seg = line.segment("Ayat-2", "Ayat-1")
+    g = _graph(vehicle, seg, 1.0, GRID["ds"], GRID["dv"], 48, None)
+    calls = [(85.0, 1e-12), (88.0, 1e-3), (92.0, 1e-12), (88.5, 1e-3)]
+    out = {}
+    for band in (False, True):
+        search = _TimeSearch(g, 3e5, _CoarseGuess.make(g, 48, 3e5), band=band)
+        out[band] = [search.meet(T, 0.02, tol, 8) for T, tol in calls]
+    assert [info["banded"] for _, info in out[True]][:3] == [False, True, False]
+    for (pa, ia), (pb, ib) in zip(out[False], out[True], strict=True):
+        assert pb == pa
+        if not ib["banded"]:
+            assert ib["duality_gap_bound_J"] == ia["duality_gap_bound_J"]

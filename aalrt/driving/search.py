@@ -373,24 +373,27 @@ class _Band:
     window (no node of it on the window's lowest or highest level where the level beyond is
     a speed the grid allows there); else the band is doubled in speed and distance and the
     pass repeated, up to the whole grid. And a search whose result the banded passes do not
-    certify (its duality-gap bound above ``gap_tol``: the deviations from a pass, which
-    cannot leave its band, may then be what the result rests on) is repeated on the whole
-    grid (:meth:`_TimeSearch.meet`). A path touching no edge is optimal among the paths
-    within the band, not provably among all: how often the band changes a result is
-    measured on every run of Table A.1 (``benchmarks/band.py``); pass ``band=False`` for
-    the whole grid in every pass."""
+    certify (its duality-gap bound above ``gap_tol`` without the search closing the hull's
+    facet at the target: the deviations from a pass, which cannot leave its band, may then
+    be what the result rests on) is made again on the whole grid
+    (:meth:`_TimeSearch.meet`). The band also holds the speeds of the search's passes
+    nearest the multiplier on either side (whose paths the deviations start from). A path
+    touching no edge is optimal among the paths within the band, not provably among all:
+    how often the band changes a result is measured on every run of Table A.1
+    (``benchmarks/band.py``: at 1 m / 0.05 m/s none of the 176 results of its four running
+    times per run moved, to 1 J); pass ``band=False`` for the whole grid in every pass."""
 
     def __init__(self, g, coarse):
         self.g, self.coarse = g, coarse
         self.widened = 0  # passes repeated with a wider band
 
-    def window(self, cpath, scale):
+    def window(self, cpath, scale, gc=None):
         """(lo, hi) speed levels per stage: the coarse path's speeds at each stage (v^2
         linear in s along a constant-rate edge; between that and the higher end speed along
         the others, which reach it sooner), their least and greatest within +-
         BAND_DS x scale, widened by BAND_DV x scale."""
         g = self.g
-        gc = self.coarse.search.g
+        gc = self.coarse.search.g if gc is None else gc  # (the fine grid for its own paths)
         p = np.asarray([x[:5] for x in cpath], dtype=np.int64)
         s0, s1 = gc.s[p[:, 0]], gc.s[p[:, 0] + p[:, 2]]
         v0, v1 = gc.v[p[:, 1]], gc.v[p[:, 1] + p[:, 3]]
@@ -419,13 +422,14 @@ class _Band:
         up = (j == hi[i]) & (j < self.g.J - 1) & ok[i, np.minimum(j + 1, self.g.J - 1)]
         return bool(np.any(down | up))
 
-    def solve(self, lam, w_energy=1.0, keep=False):
+    def solve(self, lam, w_energy=1.0, keep=False, near=()):
         """:meth:`_Graph.solve` in the band, widened until its path touches no edge."""
         g = self.g
         cpaths = self.coarse.paths_at(lam, w_energy)
         scale = 1.0
         while cpaths and BAND_DV * scale < g.v_top:
-            wins = [self.window(p, scale) for p in cpaths]
+            wins = ([self.window(p, scale) for p in cpaths]
+                    + [self.window(p, scale, g) for p in near])
             win = (np.min([w[0] for w in wins], axis=0), np.max([w[1] for w in wins], axis=0))
             try:
                 path, obj = g.solve(lam, w_energy=w_energy, keep=keep, window=win)
@@ -481,8 +485,13 @@ class _TimeSearch:
         return self.fast[0]
 
     def _solve(self, lam, w_energy=1.0, keep=False):
-        if self.band is not None:
-            return self.band.solve(lam, w_energy=w_energy, keep=keep)
+        if self.band is not None:  # the band also around the passes nearest lam either side
+            below = max((p for p in self.points if p[0] < lam), key=lambda p: p[0],
+                        default=None)
+            above = min((p for p in self.points if p[0] > lam), key=lambda p: p[0],
+                        default=None)
+            near = [p[4] for p in (below, above) if p is not None and w_energy == 1.0]
+            return self.band.solve(lam, w_energy=w_energy, keep=keep, near=near)
         return self.g.solve(lam, w_energy=w_energy, keep=keep)
 
     def _eval(self, lam):
@@ -509,7 +518,9 @@ class _TimeSearch:
         (``info["time_short_s"]`` < 0), further below: ValueError naming the minimum.
 
         With a band (:class:`_Band`): a target whose banded search ends with its
-        duality-gap bound above ``gap_tol`` (or raises) is searched again on the whole grid,
+        duality-gap bound above ``gap_tol`` other than on a closed facet of the hull (two
+        bracketing vertices and no other between them), or raises, is searched again on the
+        whole grid,
         by a search of the whole grid kept beside this one (:attr:`shadow`, with a coarse
         search of its own) that first replays every earlier target it has not seen, so that
         its result is what the search without the band gives (``info["banded"]``: whether
@@ -521,7 +532,8 @@ class _TimeSearch:
         self.history.append(args)
         try:
             path, info = self._meet_once(*args)
-            if info["duality_gap_bound_J"] <= gap_tol * self.scale(self.g.totals(path)[1]):
+            if self.closed or info["duality_gap_bound_J"] <= gap_tol * self.scale(
+                    self.g.totals(path)[1]):
                 info["banded"] = True
                 return path, info
         except ValueError:
@@ -560,6 +572,7 @@ class _TimeSearch:
         if not (T > 0 and math.isfinite(T)):
             raise ValueError(f"running_time_s must be a finite time > 0 [s], got {T!r}")
         start = self.passes
+        self.closed = False  # the search ended on a facet of the hull holding no other vertex
         if self.fast is None and self.guess is not None and T < self.guess.search.t_fast + 1.0:
             _ = self.t_fast  # near the coarse grid's minimum time: the fine one first
         if self.fast is not None and T < self.fast[0] - 1e-6:
@@ -595,6 +608,7 @@ class _TimeSearch:
         n0 = len(self.points)
         while self.passes - start < max_passes:
             if lam in tried:
+                self.closed = hv is not None and lv is not None
                 break  # the facet between hv and lv holds no other vertex
             tried.add(lam)
             if lam > LAM_MAX:  # even time at LAM_MAX J/s is too slow: the minimum-time pass

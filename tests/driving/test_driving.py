@@ -453,20 +453,21 @@ def test_a_band_too_narrow_is_widened(line, vehicle, monkeypatch):
 
 
 def test_an_uncertified_banded_search_falls_back_to_the_whole_grid(line, vehicle):
-    """Where the banded passes leave the duality-gap bound above gap_tol, that target is
-    searched again on the whole grid by a search that replays the earlier targets first:
-    every result is the whole grid's search's own (the first and third targets here forced
-    to fall back by a gap tolerance no search meets; the second certified in its band)."""
+    """Where the banded passes leave the duality-gap bound above gap_tol (and the hull's
+    facet at the target open), that target is searched again on the whole grid by a search
+    that replays the earlier targets first: every result is the whole grid's search's own
+    (the first and third targets here forced to fall back by a gap tolerance no search
+    meets within two passes; the second certified in its band)."""
     from aalrt.driving.graph import _graph
     from aalrt.driving.search import _CoarseGuess, _TimeSearch
 
     seg = line.segment("Ayat-2", "Ayat-1")
     g = _graph(vehicle, seg, 1.0, GRID["ds"], GRID["dv"], 48, None)
-    calls = [(85.0, 1e-12), (88.0, 1e-3), (92.0, 1e-12), (88.5, 1e-3)]
+    calls = [(85.0, 1e-12, 2), (88.0, 1e-3, 8), (92.0, 1e-12, 2), (88.5, 1e-3, 8)]
     out = {}
     for band in (False, True):
         search = _TimeSearch(g, 3e5, _CoarseGuess.make(g, 48, 3e5), band=band)
-        out[band] = [search.meet(T, 0.02, tol, 8) for T, tol in calls]
+        out[band] = [search.meet(T, 0.02, tol, n) for T, tol, n in calls]
     assert [info["banded"] for _, info in out[True]][:3] == [False, True, False]
     for (pa, ia), (pb, ib) in zip(out[False], out[True], strict=True):
         assert pb == pa

@@ -72,6 +72,7 @@ bench: $(STAMP) $(BENCH_PY)
 	$(PY) benchmarks/driving.py
 	$(PY) benchmarks/supply.py
 	$(PY) benchmarks/clothoid.py
+	$(PY) benchmarks/band.py
 	$(PY) benchmarks/service_day.py
 	$(BENCH_PY) benchmarks/optimisers.py
 

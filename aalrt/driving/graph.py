@@ -932,14 +932,16 @@ class _Lattice:
                     e[k] = h[k]
                 rows.append((a, b, w[p], w[p], e))
 
-        def curve(cv, ps, a0):
+        keys = _ENERGY_KEYS + ("force", "electric_force", "friction_force")
+
+        def curve(cv, ps, a0):  # the pieces ps of a limit curve, the lookups in one go
+            ps = np.asarray(ps, dtype=np.int64)
+            cols = [np.asarray(cv["piece"][k])[ps].tolist() for k in keys]
+            ds_, us, ws = (cv[k][ps].tolist() for k in ("d", "u", "w"))
             pos = a0
-            for p in ps:
-                e = {k: np.asarray(v)[p] for k, v in cv["piece"].items()}
-                d = float(cv["d"][p])
-                e = {k: float(e[k]) for k in _ENERGY_KEYS + ("force", "electric_force",
-                                                            "friction_force")}
-                rows.append((pos, pos + d, float(cv["u"][p]), float(cv["w"][p]), e))
+            for n, d in enumerate(ds_):
+                rows.append((pos, pos + d, us[n], ws[n], dict(zip(keys, (c[n] for c in cols),
+                                                                  strict=True))))
                 pos += d
             return pos
 

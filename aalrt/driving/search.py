@@ -386,6 +386,7 @@ class _Band:
     def __init__(self, g, coarse):
         self.g, self.coarse = g, coarse
         self.widened = 0  # passes repeated with a wider band
+        self.cache = {}  # (id(path), scale, coarse) -> (path, window)
 
     def window(self, cpath, scale, gc=None):
         """(lo, hi) speed levels per stage: the coarse path's speeds at each stage (v^2
@@ -412,6 +413,14 @@ class _Band:
         hi[0] = max(hi[0], g.j_start)
         return lo, hi
 
+    def _window(self, path, scale, gc=None):
+        """:meth:`window`, kept per path (the same coarse paths bound several passes)."""
+        key = (id(path), scale, gc is None)
+        hit = self.cache.get(key)
+        if hit is None or hit[0] is not path:
+            hit = self.cache[key] = (path, self.window(path, scale, gc))
+        return hit[1]
+
     def touched(self, path, window):
         """Whether a node of ``path`` lies on an edge of ``window`` that binds (the level
         beyond it allowed at that stage)."""
@@ -428,8 +437,8 @@ class _Band:
         cpaths = self.coarse.paths_at(lam, w_energy)
         scale = 1.0
         while cpaths and BAND_DV * scale < g.v_top:
-            wins = ([self.window(p, scale) for p in cpaths]
-                    + [self.window(p, scale, g) for p in near])
+            wins = ([self._window(p, scale) for p in cpaths]
+                    + [self._window(p, scale, g) for p in near])
             win = (np.min([w[0] for w in wins], axis=0), np.max([w[1] for w in wins], axis=0))
             try:
                 path, obj = g.solve(lam, w_energy=w_energy, keep=keep, window=win)

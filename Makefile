@@ -73,6 +73,7 @@ bench: $(STAMP) $(BENCH_PY)
 	$(PY) benchmarks/accuracy.py --nlp-budget 300 --max-intervals 3200
 	$(PY) benchmarks/supply.py
 	$(PY) benchmarks/clothoid.py
+	$(PY) benchmarks/band.py
 	$(PY) benchmarks/service_day.py
 	$(BENCH_PY) benchmarks/optimisers.py
 

@@ -313,7 +313,7 @@ def test_dp_and_nlp_agree_with_boundary_speeds(receptivity):
     assert abs(best["net_energy_J"] - dp.net_energy_J) <= 5e-3 * scale
 
 
-def test_nlp_refuses_bad_boundary_speeds_and_profiled_runs():
+def test_nlp_refuses_bad_boundary_speeds():
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 
@@ -328,10 +328,7 @@ def test_nlp_refuses_bad_boundary_speeds_and_profiled_runs():
     with pytest.raises(ValueError, match=r"v_start=10.0 m/s differs from the initial guess's "
                                          r"8\.0\d* m/s"):
         optimal_run_nlp(veh, seg, dp.time_s, initial=dp, v_start=10.0)
-    # a profiled run: the NLP would cost its mean gradient; refused, naming what varies
-    with pytest.raises(ValueError, match=r"constant track only; run .*stepped has a profile "
-                                         r"with gradient"):
-        optimal_run_nlp(veh, PROFILES["stepped"], 100.0)
+    # (profiled runs are taken since issue 18 part 4: tests/driving/test_nlp_profile.py)
 
 
 def test_an_early_result_says_so_and_a_string_time_is_refused():

@@ -1,14 +1,15 @@
 """The hostile pass of issue 19, re-run: a catalogue of bad inputs, each tried in-process.
 
-Regenerates the cases of issue 19 parts 4-6 and the bad inputs of ``tests/test_bad_input.py``,
-``tests/test_readers_hostile.py`` and ``tests/test_batch_robust.py`` that run in-process,
-systematically: every vehicle-YAML key (nested ones included) x {missing, negative, zero,
-string, huge}; every line-CSV column x bad values; every TTOBench train field x the same
-five; TTOBench tracks and journeys; timetable CSVs; the supply and optimal-driving settings
-of part 5; the batch's command line (``aalrt.workbook.batch.main`` with ``run_batch`` replaced by a
-stub, so nothing is executed) and ``run_batch``'s arguments (its job runner replaced by a
-stub). The kill / Ctrl-C / concurrency cases of parts 1-3 need processes and are not run
-here: ``tests/test_batch_robust.py`` and ``tests/test_batch.py`` hold them.
+Regenerates the cases of issue 19 parts 4-6 and the bad inputs of
+``tests/workbook/test_bad_input.py``, ``tests/io/test_readers_hostile.py`` and
+``tests/workbook/test_batch_robust.py`` that run in-process, systematically: every
+vehicle-YAML key (nested ones included) x {missing, negative, zero, string, huge}; every
+line-CSV column x bad values; every TTOBench train field x the same five; TTOBench tracks
+and journeys; timetable CSVs; the supply and optimal-driving settings of part 5; the batch's
+command line (``aalrt.workbook.batch.main`` with ``run_batch`` replaced by a stub, so
+nothing is executed) and ``run_batch``'s arguments (its job runner replaced by a stub). The
+kill / Ctrl-C / concurrency cases of parts 1-3 need processes and are not run here:
+``tests/workbook/test_batch_robust.py`` and ``tests/workbook/test_batch.py`` hold them.
 
 Each case runs under a time limit (SIGALRM; ``--limit``, 60 s by default, 180 s for the
 optimal-driving and load-flow cases) and gets one class:
@@ -247,7 +248,7 @@ def _vehicle_field_cases():
              (field if field != "davis" else "davis B",), source="issue 19 part 4, 6")
     case("vehicle fields", "passenger_load_kg=1e6 (beyond overload)",
          lambda: aalrt.Vehicle.aalrt(passenger_load_kg=1e6), ("overload",),
-         source="tests/test_bad_input.py")
+         source="tests/workbook/test_bad_input.py")
 
 
 # ------------------------------------------------------------------ 4. line CSV
@@ -658,7 +659,7 @@ def _run_batch_cases():
     ]
     for name, kw, names in calls:
         case("run_batch", name, lambda kw=kw: _run_batch([AY], **kw), names,
-             source="issue 19 part 6; tests/test_batch.py")
+             source="issue 19 part 6; tests/workbook/test_batch.py")
     for name, runs, names in (("runs=[]", [], ("runs",)), ("runs='Ayat'", "Ayat", ("runs",)),
                               ("runs=[{}]", [{}], ("runs[0]",)),
                               ("runs with an unknown station",
@@ -668,13 +669,13 @@ def _run_batch_cases():
                               ("the same run twice, different loads",
                                [AY, dict(AY, passenger_load_kg=0.0)], ("twice",))):
         case("run_batch", name, lambda runs=runs: _run_batch(runs), names,
-             source="issue 19 part 6; tests/test_batch.py")
+             source="issue 19 part 6; tests/workbook/test_batch.py")
     case("run_batch", "cell_timeout_s=0", lambda: _run_batch([AY], cell_timeout_s=0),
-         ("cell_timeout_s",), source="tests/test_batch_robust.py")
+         ("cell_timeout_s",), source="tests/workbook/test_batch_robust.py")
     case("run_batch", "executor='pool'", lambda: _run_batch([AY], executor="pool"),
-         ("executor",), source="tests/test_batch.py")
+         ("executor",), source="tests/workbook/test_batch.py")
     case("run_batch", "out_dir a file", lambda: _run_batch([AY], out_dir=str(
-        tmpfile(".txt", "x"))), ("out_dir",), source="tests/test_batch.py")
+        tmpfile(".txt", "x"))), ("out_dir",), source="tests/workbook/test_batch.py")
     case("run_batch", "NumPy numbers (valid)", lambda: _run_batch(
         [AY], passenger_load_kg=np.int64(0), seeds=np.int64(1)), (), "accept",
          "issue 19 part 6")
@@ -700,7 +701,7 @@ def _solver_cases():
     veh = aalrt.Vehicle.aalrt()
     p = aalrt.BrakingProblem(veh, 0.0, n_steps=20)
     seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
-    src = "tests/test_bad_input.py"
+    src = "tests/workbook/test_bad_input.py"
     S = "solver options"
     case(S, "cbr decel=nan", lambda: aalrt.solve(p, "cbr", decel=float("nan")), ("decel",),
          source=src)

@@ -52,7 +52,7 @@ electric force F_eb comes from the accounting:
 ``accounting="thesis"``
     F_eb = min(M_ef a, F_max, F_br) - max(0, R), floored at 0 (eqs. 2.67-2.74 as the
     thesis's constant-rate figures are computed). It reproduces Table 4.4 and the CBR
-    columns of Tables 4.1-4.3 (``tests/test_thesis_tables.py``). It subtracts the
+    columns of Tables 4.1-4.3 (``tests/braking/test_thesis_tables.py``). It subtracts the
     resistances from the power-limited electric force, as if they consumed motor power,
     and ignores gravity's help downhill (so every downhill run gives the same 3.107 MJ).
     Only meaningful with ``regen_model="thesis"`` or ``"constant"``.

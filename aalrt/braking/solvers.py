@@ -481,7 +481,7 @@ def solve_dp(problem: BrakingProblem, levels: int = 401, tol_m: float = 1e-3,
     **Tolerance.** No feasible profile found by another method (IABC, CBR, the jerk-limited
     CBR ramp, a maximal jerk ramp, a 20,001-level brute force) regenerates more than
     ``(1 + DP_RTOL)`` times the DP's energy, DP_RTOL = 1e-5, on the problems of
-    ``tests/test_dp_exact.py``: the thesis's six runs, jerk limits 2, 0.01 and 1e-9 m/s^3,
+    ``tests/braking/test_dp_exact.py``: the thesis's six runs, jerk limits 2, 0.01 and 1e-9 m/s^3,
     decel_limit 1, 5 and 10 m/s^2, under the ``"thesis"`` and ``"physical"`` regeneration
     models, without a distance limit. The refinement is a local search around the grid's
     optimum, so this is a measured tolerance, not a proof for every problem.

@@ -58,9 +58,9 @@ stay within the limits all along each piece, summed once, so that a curve from v
 costs a difference of two cumulative sums. Every result carries the path re-costed by a fine
 integration (:meth:`DrivingResult.recost`, 0.1 m, the track looked up at each step) beside
 its reported energy (``summary()["recost_diff_pct"]``): within 0.05 % of the traction
-energy on constant, stepped, sampled and smooth profiles (``tests/test_driving_exact.py``,
-``tests/test_driving_recost.py``). The DP is the exact optimum over all trajectories made
-of such edges (``tests/test_driving.py`` checks it against brute force).
+energy on constant, stepped, sampled and smooth profiles (``tests/driving/test_driving_exact.py``,
+``tests/driving/test_driving_recost.py``). The DP is the exact optimum over all trajectories made
+of such edges (``tests/driving/test_driving.py`` checks it against brute force).
 
 Why edges of several steps: with ds = 1 m and dv = 0.05 m/s, one speed step per distance step
 at 19 m/s is an acceleration of v dv / ds = 0.97 m/s^2; coasting (0.02-0.03 m/s^2) and the

@@ -6,7 +6,7 @@ per-call overhead and temporaries dominate on long runs. Where numba is installe
 ``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here. They do the
 same arithmetic in the same order -- one addition per edge, the first minimum on ties, as
 ``numpy.argmin`` -- so the compiled and the numpy pass return the same value function and
-policy bit for bit (``tests/test_dp_kernel.py`` checks it where numba is present).
+policy bit for bit (``tests/driving/test_dp_kernel.py`` checks it where numba is present).
 
 The compiled path is used when numba imports and the environment variable ``AALRT_NUMBA`` is
 not ``"0"`` (``AALRT_NUMBA=0`` forces the pure-numpy path, which stays the tested default

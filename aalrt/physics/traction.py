@@ -176,7 +176,7 @@ def balancing_speed(gradient_deg: float, vehicle: Vehicle, v_max: float = 100.0)
 
     With the thesis's coefficients and g = 9.8 m/s^2 the 2.767 degree climb
     Meskel Square-1 -> Legehar gives 12.5643 m/s, 0.014 % under the thesis's 12.5661 m/s;
-    g = 9.81 (Table 3.1) gives 12.5522 m/s (0.11 % under). See ``tests/test_traction.py``.
+    g = 9.81 (Table 3.1) gives 12.5522 m/s (0.11 % under). See ``tests/physics/test_traction.py``.
 
     Parameters
     ----------

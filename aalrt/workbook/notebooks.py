@@ -2,7 +2,7 @@
 
 ``python -m aalrt.workbook.notebooks`` (``make notebooks``) re-executes ``notebooks/NN_*.ipynb``
 with the ``aalrt`` kernel and records :func:`source_hash` in each notebook's metadata;
-``tests/test_notebooks.py`` fails when the package or its data changed since.
+``tests/workbook/test_notebooks.py`` fails when the package or its data changed since.
 """
 
 from __future__ import annotations

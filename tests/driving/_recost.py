@@ -1,4 +1,5 @@
-"""An independent re-costing of a driven run: the oracle of ``tests/test_driving_recost.py``.
+"""An independent re-costing of a driven run: the oracle of
+``tests/driving/test_driving_recost.py``.
 
 Given the trajectory a :class:`aalrt.driving.DrivingResult` returns (its ``steps`` frame: rows
 ``s_start, s_end, v_start, v_end``, each driven at constant acceleration, i.e. v^2 linear in the

@@ -127,7 +127,7 @@ def test_target_just_below_the_grid_minimum():
 # ------------------------------------------------- a profile sampled every metre
 def _sampled_hill():
     """800 m: a raised-cosine hill 10 m high over 500 m from 150 m (slope up to +/-63
-    permil), the gradient in 1 m sections (as tests/test_driving_recost.py's hill)."""
+    permil), the gradient in 1 m sections (as tests/driving/test_driving_recost.py's hill)."""
     L, H, s0, W = 800.0, 10.0, 150.0, 500.0
     s = np.arange(0.0, L, 1.0)
     x = s + 0.5
@@ -138,7 +138,7 @@ def _sampled_hill():
 
 def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     """A profile with a section every metre: each section was a section of the grid and no
-    edge could leave one, so on the hill of tests/test_driving_recost.py the train could not
+    edge could leave one, so on the hill of tests/driving/test_driving_recost.py the train could not
     go faster than about 5 m/s ("running time 114 s below the minimum 305.24 s" against
     103.3 s flat-out). Runs of short pieces are now joined into sections of at least
     MERGE_STEPS distance steps. The grid's minimum running time lies within 8 % of the

@@ -1,6 +1,6 @@
 """Every path :func:`aalrt.optimal_run` returns costs what the DP says it costs (issue 18.1).
 
-The oracle, ``tests/_recost.py``, re-costs the returned trajectory (the ``steps`` rows, v^2
+The oracle, ``tests/driving/_recost.py``, re-costs the returned trajectory (the ``steps`` rows, v^2
 linear in s in each) in steps of at most 0.1 m with the track where the train is -- gradient,
 curve and tunnel forces looked up at every step, every track breakpoint a step boundary -- and
 the same physics written out again from the package's docstrings (it calls none of the
@@ -30,7 +30,7 @@ ODE integrated with the package's force functions) needs neither traction nor br
 hand values of traction, constant-efficiency regeneration and physical blending in the
 fade-out zone.
 
-Run ``python tests/test_driving_recost.py`` to print the table of every case (DP and
+Run ``python tests/driving/test_driving_recost.py`` to print the table of every case (DP and
 re-costed energies, their difference, the traction-force excursion over the tractive
 effort along the path).
 """
@@ -153,7 +153,7 @@ def _segment_of(name):
 
 
 # running time [s] per profile: about 1.1 x the flat-out minimum (aalrt.driving.flat_out at
-# ds = 0.5 m: level 79.6 s (85 s, as in tests/test_driving.py), descent 63.4 s, stepped
+# ds = 0.5 m: level 79.6 s (85 s, as in tests/driving/test_driving.py), descent 63.4 s, stepped
 # 87.2 s, hill 103.3 s, climb-level-descent 147.2 s, market-ridge 72.8 s)
 TIMES = {"level": 85.0, "descent": 70.0, "stepped": 96.0, "hill": 114.0,
          "climb-level-descent": 162.0, "market-ridge": 80.0}

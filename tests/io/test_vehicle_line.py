@@ -113,7 +113,7 @@ def test_physics_summary_runs():
 
 
 # ------------------------------------------------------------ TTOBench-style JSON
-# (the format's rules and units are tested in tests/test_ttobench.py)
+# (the format's rules and units are tested in tests/io/test_ttobench.py)
 def _track(tmp_path, **fields):
     import json
     base = {"metadata": {"id": "track", "library version": "TTOBench v1.5"},

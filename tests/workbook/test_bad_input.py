@@ -1,7 +1,7 @@
 """Every bad option a user types gets an error naming the value and what is allowed (issue 10).
 
 The line-file readers' bad inputs are tested with the readers (tests of issue 12); the batch
-job's command line and ``run_batch`` arguments in ``tests/test_batch.py``.
+job's command line and ``run_batch`` arguments in ``tests/workbook/test_batch.py``.
 """
 
 import warnings
@@ -166,7 +166,7 @@ def test_string_passenger_load():
 
 def test_a_load_beyond_overload_capacity_is_named():
     """(Where the balancing speed could still be found the vehicle warns; the batch job,
-    where a user types the load, refuses it: tests/test_batch.py.)"""
+    where a user types the load, refuses it: tests/workbook/test_batch.py.)"""
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         aalrt.Vehicle.aalrt(passenger_load_kg=1e6)

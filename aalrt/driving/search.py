@@ -654,12 +654,16 @@ class _TimeSearch:
                 lam_c = float(self.guess.guess(T - (t - t_c))) if t_c is not None else 0.0
                 lam = lam_c if lam_c not in tried and lam_c > 0 else lam * (
                     1.25 if hv is None else 0.8)
-            elif hv is None:  # every pass too slow: a larger multiplier
+            elif hv is None:  # every pass too slow: a multiplier larger than all of theirs
                 step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
-                lam = lv[0] * step if lv[0] > 0 else self.lam_guess
-            elif lv is None:  # every pass fast enough: a smaller one
+                top = max(p[0] for p in self.points if p[1] > T)
+                lam = top * step if top > 0 else self.lam_guess
+            elif lv is None:  # every pass fast enough: one smaller than all of theirs (not
+                # the slowest pass's: passes of equal time at several multipliers, flat-out
+                # ones, would step back to a multiplier already tried and stop the search)
                 step = 1.25 if self.guess is not None and len(tried) < 4 else 4.0
-                lam = hv[0] / step if hv[0] > 100.0 else 0.0
+                low = min(p[0] for p in self.points if p[1] <= T)
+                lam = low / step if low > 100.0 else 0.0
             elif lv[1] - hv[1] > 0.3 and hv[0] > 0 and lv[0] > 0:
                 # a wide bracket: interpolate the time in log(lam) (regula falsi), or bisect
                 # in log(lam) when the last two passes fell on the same side (stagnation)

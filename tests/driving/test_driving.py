@@ -388,6 +388,28 @@ def test_targets_below_the_minimum_are_raised_to_it_on_request(line, vehicle):
         optimal_runs(vehicle, seg, [0.9 * t_min], **GRID)
 
 
+def test_targets_after_one_raised_to_the_minimum_are_still_searched(line, vehicle):
+    """Saint Michael Church -> Civil service college (500 m), the line comparison's targets
+    (1, 1.03, 1.05, 1.1 x the CBR run's 48.49 s, the first below the 1 m grid's minimum and
+    raised to it): the first search left two flat-out passes of equal time, and the search
+    for the next target stepped back to a multiplier already tried and stopped, returning
+    7.23 MJ at 49.9 s for every later target with a duality-gap bound of 111-382 MJ
+    (measured before the fix; 5.53 / 4.62 / 3.52 MJ after). Each result must be certified
+    (gap bound within the search's gap_tol 1e-3 of its energy scale), use its time, and
+    cost less than the one before."""
+    from aalrt.driving import optimal_runs
+
+    seg = line.segment("Saint Michael Church", "Civil service college")
+    targets = [f * 48.4919 for f in (1.0, 1.03, 1.05, 1.10)]
+    res = optimal_runs(vehicle, seg, targets, at_least_minimum=True, ds=1.0, dv=0.05)
+    scale = vehicle.kinetic_energy_at_line_speed_J
+    for r, T in zip(res[1:], targets[1:], strict=True):
+        assert r.options["duality_gap_bound_J"] <= 1e-3 * max(scale, abs(r.net_energy_J))
+        assert T - 0.02 <= r.time_s <= T + 1e-6
+    nets = [r.net_energy_J for r in res]
+    assert all(b < a for a, b in zip(nets, nets[1:])), nets
+
+
 def test_dp_approaches_the_converged_nlp_from_above(line):
     """Level run, constant model, 85 s: the collocation NLP has converged by 400 intervals
     (400 -> 800 moves it by < 0.01 %), and the DP approaches it from above as its grid is

@@ -33,6 +33,10 @@ def _spans(max_span, dense):
     return sorted(set(ks))
 
 
+TF_CURVES = 3
+"""At most this many distinct track forces of a run's sections get edges following their own
+coast and full-traction curves (the lowest and highest always). [-]"""
+
 MERGE_STEPS = 8
 """A run of consecutive track pieces each shorter than this many distance steps (a profile
 sampled every metre or so: a smooth hill, a vertical curve) is one section of the DP's grid,
@@ -84,7 +88,14 @@ class _Graph:
         # no edge crosses a change of the track and each is costed exactly
         tp = self.track = track_pieces(segment, vehicle)
         prof = getattr(segment, "profile", None)
-        bps = np.r_[tp.start, L]
+        # a bound between two pieces of the same track is none of the grid's (a profile
+        # sampled every metre: its level and constant-grade stretches are one section each,
+        # not short pieces merged into sections MERGE_STEPS long, too short for a coast)
+        same = ((np.diff(tp.force) == 0) & (np.diff(tp.gradient) == 0)
+                & (np.diff(tp.tunnel) == 0))
+        if tp.deviation is not None:
+            same &= (tp.deviation[:-1] == 0) & (tp.deviation[1:] == 0)
+        bps = np.r_[tp.start[np.r_[True, ~same]], L]
         if prof is not None:
             bps = np.r_[bps, prof.speed_limit[:, 0]]
         bps = np.unique(np.clip(bps, 0.0, L))
@@ -140,6 +151,18 @@ class _Graph:
         g_fav = float(grad_mid[int(np.argmin(self.track_force_mid))])
         g_brk = float(grad_mid[int(np.argmax(self.track_force_mid))])
         tf_set = sorted({tf_min, tf_max, float(np.mean(self.track_force_mid))})
+        # the track forces of the run's sections (a few: quantiles where there are many), for
+        # the coasts (b) and full-traction curves (c) of every kind of track, not only the
+        # most favourable one: on a profile with a descent, full traction on the level
+        # otherwise has no edge of its own and accelerates with holds (issue 18)
+        tf_sec, i_sec = np.unique(np.round(self.track_force_mid, 6), return_index=True)
+        if len(tf_sec) > TF_CURVES:
+            q_ = np.unique(np.round(np.quantile(np.arange(len(tf_sec)),
+                                                np.linspace(0, 1, TF_CURVES))).astype(int))
+            tf_sec, i_sec = tf_sec[q_], i_sec[q_]
+        tf_curve = {float(f_): float(grad_mid[i_]) for f_, i_ in
+                    zip(tf_sec.tolist(), i_sec.tolist(), strict=True)}
+        tf_set = sorted(set(tf_set) | set(tf_curve))
         jj = np.arange(J)
         extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
 
@@ -165,6 +188,9 @@ class _Graph:
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
         # (the curves' distances from the costing lattice, as the tables cost them)
         lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
+        lat_trac = [lat_fav] + [_Lattice(vehicle, dv, J, g_, f_, 0.0, receptivity,
+                                         dv_fine=dv_fine)
+                                for f_, g_ in tf_curve.items() if f_ != tf_min]
         lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
                    for tf_ in {tf_min, tf_max}}
         mv = lat_fav.mv
@@ -176,7 +202,8 @@ class _Graph:
         for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
             j_idx = jj[jj + d_ < J]
             if j_idx.size:
-                add(j_idx, curve_dist(lat_fav.trac, j_idx * mv, (j_idx + d_) * mv), d_)
+                for lt in lat_trac:
+                    add(j_idx, curve_dist(lt.trac, j_idx * mv, (j_idx + d_) * mv), d_)
                 if lat_fav.el is not None and tf_min < 0:  # gaining speed under the brake
                     add(j_idx, curve_dist(lat_fav.el, j_idx * mv, (j_idx + d_) * mv,
                                           "bad_up"), d_)

@@ -407,7 +407,7 @@ def test_targets_after_one_raised_to_the_minimum_are_still_searched(line, vehicl
         assert r.options["duality_gap_bound_J"] <= 1e-3 * max(scale, abs(r.net_energy_J))
         assert T - 0.02 <= r.time_s <= T + 1e-6
     nets = [r.net_energy_J for r in res]
-    assert all(b < a for a, b in zip(nets, nets[1:])), nets
+    assert all(b < a for a, b in zip(nets, nets[1:], strict=False)), nets
 
 
 def test_dp_approaches_the_converged_nlp_from_above(line):

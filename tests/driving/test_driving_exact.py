@@ -142,10 +142,12 @@ def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     go faster than about 5 m/s ("running time 114 s below the minimum 305.24 s" against
     103.3 s flat-out). Runs of short pieces are now joined into sections of at least
     MERGE_STEPS distance steps. The grid's minimum running time lies within 8 % of the
-    off-grid flat-out time (measured +5.3 % at 4 m / 0.2 m/s, against +0.05 % on the level
-    run at this grid: full traction on a merged section is planned on its steepest piece,
-    and a 32 m section of this hill spans up to 25 permil of gradient; before the fix
-    +200 %), and the returned path costs what the result says (re-costed every 0.1 m)."""
+    off-grid flat-out time (measured +3.3 % at 4 m / 0.2 m/s since full-traction edges are
+    built for up to three track forces of a section, +5.3 % with them for the most
+    favourable one only, against +0.05 % on the level run at this grid: full traction on a
+    merged section is planned on its steepest piece, and a 32 m section of this hill spans
+    up to 25 permil of gradient; before the fix +200 %), and the returned path costs what
+    the result says (re-costed every 0.1 m)."""
     from aalrt.driving import flat_out
 
     veh = aalrt.Vehicle.aalrt()

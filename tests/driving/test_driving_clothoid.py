@@ -18,11 +18,9 @@ Market and 73 s back (about 1.1 x flat-out, ``aalrt.driving.flat_out``: 72.8, 70
 from __future__ import annotations
 
 import functools
-import importlib.util
-import sys
 import warnings
-from pathlib import Path
 
+import _recost as oracle  # the oracle beside the tests (tests/driving is on sys.path)
 import numpy as np
 import pytest
 
@@ -38,19 +36,6 @@ CASES = [pytest.param(a, b, r, id=f"{a}-{b}-r{r:g}".replace(" ", "_"))
          for (a, b) in RUNS for r in (1.0, 0.0)]
 
 
-def _load_oracle():
-    path = Path(__file__).resolve().parent / "_recost.py"
-    name = "_aalrt_recost_oracle"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses need the module registered
-    spec.loader.exec_module(mod)
-    return mod
-
-
-oracle = _load_oracle()
 
 
 @functools.cache

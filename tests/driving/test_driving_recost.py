@@ -39,29 +39,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
+import _recost as oracle  # the oracle beside the tests (tests/driving is on sys.path)
 import numpy as np
 import pytest
 
 import aalrt
 from aalrt.io.line import Profile, Segment
 from aalrt.io.vehicle import KMH, data_dir
-
-
-def _load_oracle():
-    path = Path(__file__).resolve().parent / "_recost.py"
-    spec = importlib.util.spec_from_file_location("_aalrt_recost_oracle", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses need the module registered
-    spec.loader.exec_module(mod)
-    return mod
-
-
-oracle = _load_oracle()
 
 GRID = dict(ds=5.0, dv=0.2)
 RTOL = 5e-4  # 0.05 %: issue 18, part 1

@@ -4,26 +4,11 @@ climb-level-descent profile of ``test_driving_recost.py``, not shrinking with th
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
+import test_driving_recost as _P  # its profiles (tests/driving is on sys.path)
 
 import aalrt
 from aalrt.driving.graph import _Graph
-
-
-def _profiles():
-    path = Path(__file__).with_name("test_driving_recost.py")
-    spec = importlib.util.spec_from_file_location("_aalrt_test_driving_recost_profiles", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-_P = _profiles()
 
 
 def _section_bounds(g):

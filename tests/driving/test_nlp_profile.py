@@ -10,10 +10,8 @@ behind these tests (constant regeneration model unless said otherwise).
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
+import _recost as oracle  # the oracle beside the tests (tests/driving is on sys.path)
 import numpy as np
 import pytest
 
@@ -24,18 +22,6 @@ from aalrt.io.vehicle import KMH
 
 pytest.importorskip("casadi")
 from aalrt.driving import optimal_run_nlp  # noqa: E402
-
-
-def _load_oracle():
-    path = Path(__file__).resolve().parent / "_recost.py"
-    spec = importlib.util.spec_from_file_location("_aalrt_recost_oracle", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-oracle = _load_oracle()
 
 
 def small_segment():

@@ -154,14 +154,41 @@ def _run_all(page) -> None:
     page.click(".lm-Menu-itemLabel:text-is('Run All Cells')")
 
 
-def _wait_idle(page, timeout_s: float) -> None:
-    """Wait until no cell shows the busy prompt [*] and the kernel is idle."""
+def _kernels_idle(lab) -> bool:
+    """Whether every kernel of the server reports ``execution_state`` idle (REST API)."""
+    base, token, _ = lab
+    with urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=10) as r:
+        kernels = json.load(r)
+    return bool(kernels) and all(k.get("execution_state") == "idle" for k in kernels)
+
+
+def _wait_idle(page, lab, timeout_s: float) -> None:
+    """Wait until no cell shows the busy prompt [*] and the kernel has been idle for 3 s.
+
+    Both checks are needed: JupyterLab does not lay out cells off screen (content-visibility),
+    so a busy prompt far below the explorer is missed by ``innerText`` (this let the sliders of
+    notebook 09 be moved while its section 8 was still running, CI of 2026-12-20); the prompts
+    are read with ``textContent``, and the server's own kernel state is polled besides.
+    """
+    t0 = time.monotonic()
     page.wait_for_timeout(1000)
     page.wait_for_function(
         """() => {
             const prompts = [...document.querySelectorAll('.jp-InputArea-prompt')];
-            return prompts.length > 0 && !prompts.some(p => p.innerText.includes('*'));
+            return prompts.length > 0 && !prompts.some(p => p.textContent.includes('*'));
         }""", timeout=timeout_s * 1000)
+    idle_since = None
+    while True:
+        now = time.monotonic()
+        if _kernels_idle(lab):
+            idle_since = idle_since if idle_since is not None else now
+            if now - idle_since >= 3.0:
+                return
+        else:
+            idle_since = None
+        if now - t0 > timeout_s:
+            pytest.fail(f"the kernel was still busy after {timeout_s:g} s")
+        time.sleep(0.25)
 
 
 def _figure_src(explorer) -> str:
@@ -235,7 +262,7 @@ def _check_notebook(page, lab, notebook) -> None:
 
     t0 = time.monotonic()
     _run_all(page)
-    _wait_idle(page, RUN_BOUND_S)
+    _wait_idle(page, lab, RUN_BOUND_S)
     page.wait_for_selector(".widget-interact .widget-slider", timeout=30_000)
     run_s = time.monotonic() - t0
     errors = _errors(page)

@@ -77,15 +77,19 @@ realisation is under one distance step, and (d) one speed step over k = 2..``max
 distance steps (every k up to 12, then about 20 % apart; two speed steps over k = 3, 5), the
 slow rates.
 
-Each edge has three realisations (:data:`REALISATIONS`) and the DP takes the best under the
-current multiplier: constant acceleration; the limit rate -- full traction along the
-tractive-effort curve up to v_b and then holding v_b, or holding v_a and then braking at the
-deceleration limit down to v_b (the Pontryagin arcs, so the minimum running time is flat-out
-driving to within a fraction of a speed step); and the electric brake at its limit, no
-friction (the arc the regeneration models favour: without it the DP mixes friction notches
-with partial braking, 1-3 % dearer). Forces, limits and powers are evaluated on every lattice
-sub-step, and traction within the tractive effort is checked at both ends of each sub-step
-too, so a long edge never exceeds the power limits at its fast end.
+Each edge has three realisations, four below receptivity 1 (:data:`REALISATIONS`), and the DP
+takes the best under the current multiplier: constant acceleration; the limit rate -- full
+traction along the tractive-effort curve up to v_b and then holding v_b, or holding v_a and then
+braking at the deceleration limit down to v_b (the Pontryagin arcs, so the minimum running time
+is flat-out driving to within a fraction of a speed step); and the electric brake at its limit,
+no friction (the arc the regeneration models favour: without it the DP mixes friction notches
+with partial braking, 1-3 % dearer); and, at receptivity below 1, the electric brake at the
+auxiliaries' power, P_el = P_aux (regenerated power up to the auxiliaries' draw is worth its
+full value, beyond it only the receptivity: the cost's kink, which the optimum follows down a
+descent; without it the DP was about 10 % of the traction energy dearer than the converged NLP
+on the 2.767 degree descent at receptivity 0, on every grid). Forces, limits and powers are
+evaluated on every lattice sub-step, and traction within the tractive effort is checked at both
+ends of each sub-step too, so a long edge never exceeds the power limits at its fast end.
 
 Running time: the Lagrangian J + lam T is minimised by one DP pass per multiplier lam; the
 first multiplier comes from the same search on a grid 4x coarser in distance and speed

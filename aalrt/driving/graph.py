@@ -207,14 +207,18 @@ class _Graph:
                 if lat_fav.el is not None and tf_min < 0:  # gaining speed under the brake
                     add(j_idx, curve_dist(lat_fav.el, j_idx * mv, (j_idx + d_) * mv,
                                           "bad_up"), d_)
+                if lat_fav.aux is not None and tf_min < 0:  # ... at the auxiliaries' power
+                    add(j_idx, curve_dist(lat_fav.aux, j_idx * mv, (j_idx + d_) * mv,
+                                          "bad_up"), d_)
             j_idx = jj[jj - d_ >= 0]
             if j_idx.size:
                 va_, vb_ = self.v[j_idx], self.v[j_idx - d_]
                 add(j_idx, (va_**2 - vb_**2) / (2 * vehicle.decel_limit), -d_)
                 for lb in lat_brk.values():
-                    if lb.el is not None:
-                        add(j_idx, curve_dist(lb.el, j_idx * mv, (j_idx - d_) * mv,
-                                              "bad_dn"), -d_)
+                    for cv in (lb.el, lb.aux):
+                        if cv is not None:
+                            add(j_idx, curve_dist(cv, j_idx * mv, (j_idx - d_) * mv,
+                                                  "bad_dn"), -d_)
 
         slow = _spans(max_span, 12)
         ds_reach = float(np.max(self.section_ds))
@@ -570,11 +574,15 @@ class _Graph:
         return t, c
 
 
-REALISATIONS = ("constant rate", "limit rate", "electric limit")
-"""How an edge is driven (``mode`` 0, 1, 2): at constant acceleration; at the limit rate
+REALISATIONS = ("constant rate", "limit rate", "electric limit", "auxiliaries' power")
+"""How an edge is driven (``mode`` 0, 1, 2, 3): at constant acceleration; at the limit rate
 (full traction along the tractive-effort curve, then holding v_b; or holding v_a, then
 braking at the deceleration limit); braking along the electric brake's limit (holding v_a,
-then the electric brake at its power/adhesion limit down to v_b, no friction)."""
+then the electric brake at its power/adhesion limit down to v_b, no friction); braking with
+the electric brake at the auxiliaries' power, P_el = P_aux (the kink of the cost where
+regenerated energy beyond the auxiliaries' draw is worth only the receptivity; only at
+receptivity below 1, under the ``"constant"`` and ``"physical"`` models, whose P_el(F, v)
+inverts in closed form)."""
 
 
 def _resistance(vm, vehicle, tunnel):
@@ -686,7 +694,8 @@ def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, v
     """(cost, time) of every edge under each realisation of :data:`REALISATIONS` on a
     constant track (gradient, track force) (inf where infeasible or not ``valid``), costed on
     the lattice of the speed grid of step ``dv`` (:class:`_Lattice`; the speeds must be on
-    that grid): a list of three (cost [J], time [s]) pairs."""
+    that grid): a list of (cost [J], time [s]) pairs, one per realisation (three; four at
+    receptivity below 1)."""
     va, vb, d = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (va, vb, d))
     va, vb, d = np.broadcast_arrays(va, vb, d)
     valid = np.broadcast_to(np.asarray(valid, dtype=bool), va.shape)
@@ -806,6 +815,34 @@ class _Lattice:
             self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
         else:
             self.el = None
+        # the electric brake at the auxiliaries' power (P_el = P_aux at each piece's mean
+        # speed): where regenerated energy beyond the auxiliaries' draw is worth only the
+        # receptivity (< 1), the cost has a kink at P_el = P_aux and the optimum follows it
+        # (issue 18: on the descent at receptivity 0 the DP was ~10 % of the traction energy
+        # above the NLP without this arc, on every grid)
+        self.aux = None
+        p_aux = float(vehicle.aux_power_W)
+        if (self.el is not None and self.receptivity < 1.0 and p_aux > 0
+                and vehicle.regen_model in ("constant", "physical")):
+            if vehicle.regen_model == "constant":
+                eta, loss = float(vehicle.regen_constant), 0.0
+            else:
+                eta, loss = (float(vehicle.regen_chain_efficiency),
+                             float(vehicle.regen_noload_loss_W))
+            with np.errstate(divide="ignore"):
+                f_x = np.where(c > 0, (p_aux + loss) / (eta * np.where(c > 0, c, 1.0)), np.inf)
+            a_x = (f_x + Rc + self.tf) / m  # deceleration: > 0 slowing, < 0 gaining speed
+            bad_x = ~np.isfinite(f_x) | (f_x > FEc * (1 + 1e-12)) | (a_x == 0) | (
+                a_x > vehicle.decel_limit) | (a_x < -vehicle.accel_limit)
+            a_x = np.where(bad_x, 1.0, a_x)
+            dn_x, up_x = a_x > 0, a_x < 0
+            d_x = dw2 / (2 * np.abs(a_x))
+            u_x, v_x = np.where(dn_x, w[1:], w[:-1]), np.where(dn_x, w[:-1], w[1:])
+            if np.any(~bad_x):
+                self.aux = self._curve(u_x, v_x, d_x, bad_x)
+                bad = self.aux["bad"]
+                self.aux["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn_x)]
+                self.aux["bad_up"] = np.r_[0, np.cumsum(bad | ~up_x)]
 
     def _step(self, u, w, d, look, idx=None):
         """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
@@ -1011,8 +1048,9 @@ class _Lattice:
         return np.where(r > 1e-9 * L, r, 0.0)
 
     def limit_modes(self, pa, pb, L):
-        """Realisations 1 and 2 (:data:`REALISATIONS`) of edges pa -> pb over L: two (cost,
-        time) pairs, inf where infeasible (and where pa == pb)."""
+        """Realisations 1, 2 and, where the lattice has the auxiliaries' curve, 3
+        (:data:`REALISATIONS`) of edges pa -> pb over L: (cost, time) pairs, inf where
+        infeasible (and where pa == pb)."""
         up, dn = pb > pa, pb < pa
         out = []
         tol = L * (1 + 1e-12)
@@ -1030,19 +1068,21 @@ class _Lattice:
         ok = (ok_up | ok_dn) & hok
         out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
         # 2: the electric brake at its limit (slowing: hold v_a first; gaining: hold v_b after)
-        el = self.el
-        if el is None:
-            out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
-            return out
-        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
-        d_e = el["D"][hi] - el["D"][lo]
-        ok_e = ((dn & (el["bad_dn"][hi] == el["bad_dn"][lo]))
-                | (up & (el["bad_up"][hi] == el["bad_up"][lo]))) & (d_e <= tol)
-        hc, ht, hok = self._hold_cost(np.where(up, pb, pa), self._rest(L, d_e))
-        c = el["C"][hi] - el["C"][lo] + hc
-        t = el["T"][hi] - el["T"][lo] + ht
-        ok = ok_e & hok
-        out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
+        # 3: the electric brake at the auxiliaries' power (only where it exists: receptivity
+        # below 1, :attr:`aux`), the same way
+        for el in (self.el, self.aux) if self.aux is not None else (self.el,):
+            if el is None:
+                out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
+                continue
+            lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+            d_e = el["D"][hi] - el["D"][lo]
+            ok_e = ((dn & (el["bad_dn"][hi] == el["bad_dn"][lo]))
+                    | (up & (el["bad_up"][hi] == el["bad_up"][lo]))) & (d_e <= tol)
+            hc, ht, hok = self._hold_cost(np.where(up, pb, pa), self._rest(L, d_e))
+            c = el["C"][hi] - el["C"][lo] + hc
+            t = el["T"][hi] - el["T"][lo] + ht
+            ok = ok_e & hok
+            out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
         return out
 
     def tables(self, ja, jb, L, geom=None):
@@ -1095,12 +1135,14 @@ class _Lattice:
             r = float(self._rest(L, self.dec["D"][pa] - self.dec["D"][pb]))
             hold(pa, 0.0, r)
             curve(self.dec, range(pa - 1, pb - 1, -1), r)
-        elif pb < pa:  # electric limit, slowing
-            r = float(self._rest(L, self.el["D"][pa] - self.el["D"][pb]))
+        elif pb < pa:  # electric limit (mode 2) or auxiliaries' power (3), slowing
+            cv = self.el if mode == 2 else self.aux
+            r = float(self._rest(L, cv["D"][pa] - cv["D"][pb]))
             hold(pa, 0.0, r)
-            curve(self.el, range(pa - 1, pb - 1, -1), r)
-        else:  # electric limit, gaining speed
-            end = curve(self.el, range(pa, pb), 0.0)
+            curve(cv, range(pa - 1, pb - 1, -1), r)
+        else:  # the same, gaining speed
+            cv = self.el if mode == 2 else self.aux
+            end = curve(cv, range(pa, pb), 0.0)
             hold(pb, end, L)
         # close the last row on the edge's end exactly
         a, _b, u, x, e = rows[-1]

@@ -268,7 +268,27 @@ def test_receptivity_zero_values_only_the_auxiliaries(line, vehicle):
     r0 = optimal_run(vehicle, seg, running_time_s=90.0, receptivity=0.0, **GRID)
     assert r0.net_energy_J > r1.net_energy_J
     assert r0.regen_used_J == pytest.approx(r0.aux_from_regen_J)
-    assert r0.coasting_m > r1.coasting_m  # coasting replaces braking that earns nothing
+    # braking beyond what the auxiliaries take earns nothing at receptivity 0: less of it
+    assert r0.regen_energy_J < 0.8 * r1.regen_energy_J
+
+
+def test_receptivity_zero_descends_braking_at_the_auxiliaries_power(line):
+    """At receptivity 0 regenerated power is worth the auxiliaries' draw and nothing beyond, so
+    the cost has a kink at P_el = P_aux, and down the 2.767 degree descent the optimum brakes
+    there all the way from the end of traction to the speed limit (the converged NLP does,
+    issue 18: 75 m to 450 m of the 850 m run). The DP follows that arc (realisation 3 of
+    REALISATIONS); before it had the arc it alternated lighter and harder braking around it
+    on every grid (~10 % of the traction energy dearer than the NLP). Here: at least 30 % of
+    the run's length regenerates within 1 % of P_aux, and the re-costed path is within 0.05 %
+    (of the traction energy) of what the DP reports."""
+    v = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = line.segment("Legehar", "Meskel square-1")
+    r = optimal_run(v, seg, running_time_s=70.0, receptivity=0.0, **GRID)
+    st = r.steps
+    p_el = st.regen_J / st["dt"]
+    at_aux = np.abs(p_el / v.aux_power_W - 1) < 0.01
+    assert (st.s_end - st.s_start)[at_aux].sum() > 0.3 * seg.length_m
+    assert abs(r.recost_net_energy_J - r.net_energy_J) < 5e-4 * r.traction_energy_J
 
 
 # ---------------------------------------------------------------- edges

@@ -3,10 +3,15 @@
 Writes results/bench_driving.csv, one row per measurement, each with the issue's target
 beside it (``target_s``, ``target_GB``) and whether it was met:
 
-* ``aalrt_run``: ``optimal_run`` on Ayat-2 -> Ayat-1 (Table A.1, level, 85 s, physical
-  regeneration, receptivity 1) at the default grid 1 m / 0.05 m/s, and at 0.5 m / 0.025 m/s
-  for the grid's convergence (``conv_pct``: net energy change 1 m -> 0.5 m, % of the 1 m
-  value). Target: <= 0.1 s at a grid within 0.1 % of the converged optimum.
+* ``aalrt_run_0.1pct``: ``optimal_run`` on Ayat-2 -> Ayat-1 (Table A.1, level, 85 s,
+  receptivity 1) under the constant regeneration model at 2 m / 0.1 m/s, the coarsest grid
+  ``benchmarks/accuracy.py`` finds within 0.1 % of the converged NLP there (+0.08 %; +0.06 %
+  at receptivity 0). Target: <= 0.1 s at a grid within 0.1 % of the converged optimum (the
+  median of three solves).
+* ``aalrt_run``: the same run under physical regeneration (the default) at the default grid
+  1 m / 0.05 m/s, and at 0.5 m / 0.025 m/s for the grid's convergence (``conv_pct``: net
+  energy change 1 m -> 0.5 m, % of the 1 m value); no target (no converged NLP under
+  physical blending to say which grid is within 0.1 %).
 * ``one_pass``: one DP pass (one multiplier) of the same run and grid, the graph built.
 * ``market_ridge``: Market -> Ridge of ``data/lines/example_ttobench.json`` (930 m, a
   profile with a curve, a tunnel and a limit), 80 s, 1 m / 0.05 m/s. Target: <= 1 s.
@@ -60,11 +65,12 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _aalrt_run(ds, dv):
+def _aalrt_run(ds, dv, model=None):
     import aalrt
     from aalrt.driving import optimal_run
 
-    veh, seg = aalrt.Vehicle.aalrt(), aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
+    veh = aalrt.Vehicle.aalrt() if model is None else aalrt.Vehicle.aalrt(regen_model=model)
+    seg = aalrt.Line.aalrt().segment("Ayat-2", "Ayat-1")
     optimal_run(veh, seg, running_time_s=85.0, ds=4.0, dv=0.2)  # warm the imports
     times = []
     for _ in range(3 if ds >= 1.0 else 1):
@@ -258,7 +264,12 @@ def main(quick=False, nlp=False, limit=600.0, grid=(20.0, 0.25), kernel=None, re
             rows.append(row)
             print({k: v for k, v in row.items() if v is not None}, flush=True)
 
-    add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "1 m / 0.05 m/s", _aalrt_run, (1.0, 0.05), 0.1)
+    # issue 18's target: at a grid within 0.1 % of the converged NLP -- 2 m / 0.1 m/s under the
+    # constant model (benchmarks/accuracy.py, level case: +0.08 % at receptivity 1, +0.06 % at
+    # 0); under physical blending there is no converged NLP to say which grid is
+    add("aalrt_run_0.1pct", "Ayat-2 -> Ayat-1, 85 s, constant model", "2 m / 0.1 m/s",
+        _aalrt_run, (2.0, 0.1, "constant"), 0.1)
+    add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "1 m / 0.05 m/s", _aalrt_run, (1.0, 0.05))
     if not quick:
         add("aalrt_run", "Ayat-2 -> Ayat-1, 85 s", "0.5 m / 0.025 m/s", _aalrt_run,
             (0.5, 0.025))

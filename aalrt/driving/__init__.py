@@ -51,7 +51,7 @@ path costed on the pieces as they are, and the DP's own sum in
 ``options["dp_net_energy_J"]`` (``options["merged_sections"]`` counts such sections).
 
 Each edge is costed on a speed lattice (:class:`_Lattice`: the speed grid's step cut into
-parts of at most :data:`DV_FINE`, 0.05 m/s): sub-steps are bounded by lattice speeds (every
+parts of at most :data:`DV_FINE`, 0.01 m/s): sub-steps are bounded by lattice speeds (every
 lattice interval; forces, limits and powers at each sub-step's mean speed, looked up once
 per lattice speed), and the limit curves are built from lattice pieces of constant rate that
 stay within the limits all along each piece, summed once, so that a curve from v_a to v_b
@@ -73,7 +73,9 @@ d = 1..20 speed steps, the spans rounded up and down, so that coasting needs at 
 steps (a geometric set of d), the span of each limit curve rounded up -- full traction along
 the tractive-effort curve, braking at the deceleration limit, the electric brake at its limit
 (slowing, or gaining speed under it on a descent) -- so that the hold in the edge's limit
-realisation is under one distance step, and (d) one speed step over k = 2..``max_span``
+realisation is under one distance step (edges (b) and (c) up to :data:`LONG_SPAN` x
+``max_span`` steps, so that a long coast or a long arc under a limit takes few edges, each
+ending on grid speeds), and (d) one speed step over k = 2..``max_span``
 distance steps (every k up to 12, then about 20 % apart; two speed steps over k = 3, 5), the
 slow rates.
 
@@ -118,7 +120,7 @@ an instant onset too.
 from . import edge, envelope, graph, kernel, nlp, result, run, search, track
 from .edge import N_LOW, N_SUB, V_LOW, edge_energy
 from .envelope import GRID_M, flat_out, speed_envelope
-from .graph import DV_FINE, DV_SUB, DV_SUB_HIGH, MERGE_STEPS, REALISATIONS
+from .graph import DV_FINE, DV_SUB, DV_SUB_HIGH, LONG_SPAN, MERGE_STEPS, REALISATIONS
 from .nlp import optimal_run_nlp
 from .result import REGIMES, DrivingResult
 from .run import (
@@ -144,6 +146,7 @@ __all__ = [
     "COSTING_TOL",
     "CostingWarning",
     "DV_FINE",
+    "LONG_SPAN",
     "DV_SUB",
     "DV_SUB_HIGH",
     "DrivingResult",

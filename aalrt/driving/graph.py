@@ -33,6 +33,17 @@ def _spans(max_span, dense):
     return sorted(set(ks))
 
 
+LONG_SPAN = 4
+"""The coasting (b) and limit-curve (c) edges reach up to this many times ``max_span``
+distance steps (the slow rates (d) stop at ``max_span``). Each such edge ends with a hold of
+under one distance step (a little traction or friction, or lost regeneration, where the
+track does not allow holding freely: on a descent the hold after gaining speed under the
+electric brake needs friction), so the fewer edges a long arc takes, the less it pays for
+ending on grid speeds: on the level run (85 s, 1 m / 0.05 m/s, constant model) spans of 48
+steps left the DP +0.17 % of the traction energy above the converged NLP, 192 steps (with
+:data:`DV_FINE` 0.01) +0.07 % (issue 18; ``benchmarks/accuracy.py``). The added edges are
+few (a handful per speed level). [-]"""
+
 TF_CURVES = 3
 """At most this many distinct track forces of a run's sections get edges following their own
 coast and full-traction curves (the lowest and highest always). [-]"""
@@ -165,10 +176,11 @@ class _Graph:
         tf_set = sorted(set(tf_set) | set(tf_curve))
         jj = np.arange(J)
         extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
+        long_span = LONG_SPAN * max_span
 
         def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
             k = np.ceil(dist / self.ds - 1e-9)
-            sel = np.isfinite(k) & (k > 1) & (k <= max_span)  # k = 1: edges (a)
+            sel = np.isfinite(k) & (k > 1) & (k <= long_span)  # k = 1: edges (a)
             extra.append((j_idx[sel], k[sel].astype(np.int64), d_))
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
@@ -715,10 +727,14 @@ def _edge_tables(vehicle, va, vb, d, gradient_deg, track_force_N, receptivity, v
 
 
 # ----------------------------------------------------------- the costing lattice
-DV_FINE = 0.05
+DV_FINE = 0.01
 """Largest speed step of the costing lattice (:class:`_Lattice`): every edge is integrated in
 sub-steps bounded by lattice speeds, each with its forces, limits and power at the sub-step's
-mean speed. [m/s]"""
+mean speed, and the limit curves are made of lattice pieces, each at the lowest rate the
+limits allow over it (so that the curve is within them all along). The finer the lattice,
+the less the full-traction and electric-brake curves fall short of the limits: 0.05 m/s left
+the DP +0.17 % of the traction energy above the converged NLP on the level run at 1 m /
+0.05 m/s (constant model, 85 s), 0.01 m/s (with :data:`LONG_SPAN`) +0.07 % (issue 18). [m/s]"""
 
 
 DV_SUB_HIGH = 0.05
@@ -1114,14 +1130,26 @@ class _Lattice:
 
         def curve(cv, ps, a0):  # the pieces ps of a limit curve, the lookups in one go
             ps = np.asarray(ps, dtype=np.int64)
-            cols = [np.asarray(cv["piece"][k])[ps].tolist() for k in keys]
-            ds_, us, ws = (cv[k][ps].tolist() for k in ("d", "u", "w"))
-            pos = a0
-            for n, d in enumerate(ds_):
-                rows.append((pos, pos + d, us[n], ws[n], dict(zip(keys, (c[n] for c in cols),
-                                                                  strict=True))))
-                pos += d
-            return pos
+            if ps.size == 0:
+                return a0
+            cols = {k: np.asarray(cv["piece"][k], dtype=float)[ps] for k in keys}
+            ds_, us, ws = (np.asarray(cv[k], dtype=float)[ps] for k in ("d", "u", "w"))
+            # consecutive pieces at the same rate (the acceleration or deceleration limit) are
+            # one motion with v^2 linear in s: one row (exact, and no rows of a few micrometres
+            # at low speed, whose accelerations the rounding of their positions would blur)
+            acc = (ws**2 - us**2) / (2 * ds_)
+            new = np.r_[True, np.abs(np.diff(acc)) > 1e-12 * np.maximum(np.abs(acc[1:]), 1e-9)]
+            first = np.flatnonzero(new)
+            ends = np.cumsum(ds_)[np.r_[first[1:] - 1, ps.size - 1]]
+            starts = np.r_[0.0, ends[:-1]]
+            sums = {k: np.add.reduceat(cols[k], first) for k in _ENERGY_KEYS}
+            for k in ("force", "electric_force", "friction_force"):
+                sums[k] = np.add.reduceat(cols[k] * ds_, first) / (ends - starts)
+            last = np.r_[first[1:] - 1, ps.size - 1]
+            for q in range(first.size):
+                rows.append((a0 + starts[q], a0 + ends[q], float(us[first[q]]),
+                             float(ws[last[q]]), {k: float(sums[k][q]) for k in keys}))
+            return a0 + float(ends[-1])
 
         if mode == 0 or pa == pb:
             if pre is None:

@@ -142,7 +142,8 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
     ds, dv : float
         Distance and speed steps of the grid (1 m, 0.05 m/s). [m], [m/s]
     max_span : int
-        Longest edge in distance steps (module docstring). [-]
+        Longest slow-rate edge in distance steps; coasting and limit-curve edges reach
+        :data:`aalrt.driving.LONG_SPAN` times it (module docstring). [-]
     regen_model : str, optional
         Override the vehicle's regeneration model.
     time_tol_s : float

@@ -347,8 +347,9 @@ def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network:
     update r_{k+1} = r_k + w (F(r_k) - r_k), w = ``relaxation`` (w = 1: the plain
     substitution). With ``adaptive`` each run keeps its own w, halved (down to 1/16) whenever
     its residual F(r) - r changes sign from the drive before: the run overshot (a driving
-    for a lower receptivity coasts more, brakes less and offers less regeneration, which the
-    line may then take a larger share of; a DP driving may flip between paths), so the
+    for a lower receptivity offers less regeneration -- it brakes lighter, at the auxiliaries'
+    power where it can (:data:`aalrt.driving.REALISATIONS`), or coasts -- which the line may
+    then take a larger share of; a DP driving may flip between paths), so the
     damping is where the oscillation is and the runs that converge monotonically keep the
     full step. The update is rounded to a multiple of ``quantum`` if given (a coarser set of
     assumptions, so that a DP driving does not flip between paths on a small change) and
@@ -381,7 +382,8 @@ def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network:
         (NaN on the last drive) [-], ``smallest_weight`` (the least w a run stepped with),
         the day's net supply (median / min / max over the
         offsets) per hour [kWh/h] and over ``span_h`` [kWh], its change from drive 0 and from
-        the drive before [%], and the coasting and braking distance of all runs [m].
+        the drive before [%], the coasting and braking distance of all runs [m] and their
+        regenerated energy ``regen_MJ`` (electrical, at the DC link) [MJ].
         ``attrs``: ``converged`` (bool), ``residual``, ``tol``, ``relaxation``, ``adaptive``,
         ``quantum``.
     receptivity : pandas.DataFrame
@@ -422,7 +424,8 @@ def receptivity_fixed_point(vehicle: Vehicle | None, line: Line | None, network:
                          net_supply_kWh_per_h_max=float(net.max()),
                          day_kWh_median=float(net.median()) * span_h,
                          coasting_m=sum(r.coasting_m for r in res),
-                         braking_m=sum(r.braking_m for r in res)))
+                         braking_m=sum(r.braking_m for r in res),
+                         regen_MJ=sum(r.regen_energy_J for r in res) / 1e6))
         rec = rec.assign(assumed=[prev[k] for k in rec.index])
         if residual <= tol:
             converged = True

@@ -142,15 +142,16 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # -------------------------------------------------------- grid convergence
 # Net energy [MJ] of the optimal driving at 1.05 x the CBR run's time (physical model,
 # receptivity 1) on the default grid (1 m, 0.05 m/s) and on the grid with both steps halved
-# (0.5 m, 0.025 m/s): measured and pinned on the costing lattice of issue 18 (at 1 m: the old
-# optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact costing on sub-steps
-# 7.77577 / 7.56436 / 11.97481 / 3.12155, the lattice 7.68941 / 7.48702 / 11.89609 / 3.07217
-# for the four runs below, in order; each re-costed every 0.1 m within 0.05 %).
+# (0.5 m, 0.025 m/s): measured and pinned on the 0.01 m/s costing lattice with long coasting
+# and limit-curve edges (DV_FINE, LONG_SPAN; issue 18, 2026-12-20). At 1 m, for the four runs
+# below in order: the old optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact
+# costing on sub-steps 7.77577 / 7.56436 / 11.97481 / 3.12155, the 0.05 m/s lattice with spans
+# of 48 steps 7.68941 / 7.48702 / 11.89609 / 3.07217; each re-costed every 0.1 m within 0.05 %.
 CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
-    ("Ayat-2", "Ayat-1"): (7.68941, 7.68275),  # -0.04 %, t 0/0 s, 2.7/1.8 kJ
-    ("Ayat-1", "Ayat-2"): (7.48702, 7.47300),  # -0.09 %, t 0/0 s, 4.1/3.7 kJ
-    ("Mazoria", "Chemical Co."): (11.89609, 11.87234),  # -0.14 %, t 0/0.006 s, 9.1/4.2 kJ
-    ("Chemical Co.", "Mazoria"): (3.07217, 3.03388),  # -0.34 %, t 0/0 s, 7.3/0.5 kJ
+    ("Ayat-2", "Ayat-1"): (7.67484, 7.66997),  # -0.03 %, t -0.007/0 s, 5.6/8.9 kJ
+    ("Ayat-1", "Ayat-2"): (7.46816, 7.45720),  # -0.07 %, t -0.007/-0.001 s, 8.5/0.9 kJ
+    ("Mazoria", "Chemical Co."): (11.85384, 11.85146),  # -0.01 %, t 0/-0.002 s, 4.1/4.7 kJ
+    ("Chemical Co.", "Mazoria"): (3.03201, 3.01929),  # -0.11 %, t -0.001/0 s, 3.9/2.7 kJ
 }
 
 
@@ -158,8 +159,9 @@ def test_grid_convergence_pinned(line, vehicle):
     """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) lowers the net energy at a
     fixed running time by < 0.5 % of the energy the driving moves around -- the run's
     traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
-    larger (measured 0.04-0.34 % on the costing lattice; 0.34-0.47 % with the exact costing
-    on sub-steps before it, whose coarser curves cost more). Each path takes at most the
+    larger (measured 0.01-0.11 % on the 0.01 m/s lattice with long edges; 0.04-0.34 % on the
+    0.05 m/s lattice with 48-step spans before it; 0.34-0.47 % with the exact costing on
+    sub-steps before that, whose coarser curves cost more). Each path takes at most the
     target time, its duality-gap bound is below 0.2 % of the same scale, and the re-costed
     path agrees with the DP within 0.05 % of its traction energy."""
     from aalrt.driving.run import simulate_run
@@ -354,20 +356,17 @@ NLP_RUNS = [("Ayat-2", "Ayat-1", 85.0),             # level (0.009 deg)
             ("Legehar", "Meskel square-1", 70.0)]   # the steep descent (-2.767 deg)
 
 
-@pytest.mark.parametrize("model", [
-    "constant",
-    pytest.param("physical", marks=pytest.mark.xfail(
-        reason="issue 18 part 4 (open): under physical blending the DP at 1 m is 0.56 % of the "
-               "scale above the NLP on the level run (measured 63 kJ; climb 0.10 %, descent "
-               "0.43 %); the NLP evaluates its forces at interval mean speeds, smooths the "
-               "no-load loss and is not re-costed", strict=False)),
-])
+@pytest.mark.parametrize("model", ["constant", "physical"])
 def test_collocation_nlp_agrees(line, model):
     """CasADi + IPOPT collocation (an independent direct transcription, 200 intervals,
     started from its own guess and from the DP's profile, the better kept: IPOPT is a local
     method and the physical model's no-load loss makes the problem non-convex) at the DP's
     running time: net energies agree within 0.5 % of the larger of |net| and the kinetic
-    energy at line speed."""
+    energy at line speed. Measured (2026-12-20, the DP at 1 m on the 0.01 m/s lattice with
+    long edges; the NLP's own energy, not re-costed): constant +0.14 / +0.07 / +0.13 %,
+    physical +0.40 / +0.11 / +0.34 % on the level run, the climb and the descent (physical was
+    +0.56 / +0.10 / +0.43 % on the 0.05 m/s lattice with 48-step spans, an expected failure
+    of this bound)."""
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 

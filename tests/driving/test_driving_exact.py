@@ -144,7 +144,8 @@ def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     MERGE_STEPS distance steps. The grid's minimum running time lies within 8 % of the
     off-grid flat-out time (measured +3.3 % at 4 m / 0.2 m/s since full-traction edges are
     built for up to three track forces of a section, +5.3 % with them for the most
-    favourable one only, against +0.05 % on the level run at this grid: full traction on a
+    favourable one only, against +0.007 % on the level run at this grid (+0.05 % on the 0.05 m/s
+    costing lattice): full traction on a
     merged section is planned on its steepest piece, and a 32 m section of this hill spans
     up to 25 permil of gradient; before the fix +200 %), and the returned path costs what
     the result says (re-costed every 0.1 m)."""
@@ -283,8 +284,9 @@ def test_dp_and_nlp_agree_with_boundary_speeds(receptivity):
     collocation NLP (200 intervals, from its own guess and from the DP's profile, the better
     kept; at receptivity 0 from the DP's profile only) and the DP at 1 m / 0.05 m/s agree
     within 0.5 % of the larger of |net| and the kinetic energy at line speed -- the bound of
-    test_driving.py::test_collocation_nlp_agrees for standstill runs (measured 0.15 % at
-    receptivity 1, 0.19 % at 0, the DP above)."""
+    test_driving.py::test_collocation_nlp_agrees for standstill runs (measured 0.10 % at
+    receptivity 1, 0.05 % at 0, the DP above; 0.15 % and 0.19 % on the 0.05 m/s costing
+    lattice with 48-step edges)."""
     pytest.importorskip("casadi")
     from aalrt.driving import optimal_run_nlp
 

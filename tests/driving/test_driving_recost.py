@@ -209,7 +209,9 @@ def test_oracle_equals_the_package_physics_finely_integrated(model, receptivity)
                     receptivity, n_sub=1)
     supply, used, dt = (float(e[key].sum()) for key in ("supply", "used", "dt"))
     assert abs(rc.net_J - (supply - used)) <= 2e-5 * supply
-    assert rc.time_s == pytest.approx(dt, abs=1e-9)
+    # the time of the last centimetres to a standstill is sqrt(2 ds / a): where the two cut the
+    # final row at positions that differ by rounding (1e-13 m at 1 km), it moves by ~1e-7 s
+    assert rc.time_s == pytest.approx(dt, abs=1e-6)
 
 
 def test_oracle_frictionless_coast_over_a_hill_costs_nothing():

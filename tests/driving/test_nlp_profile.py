@@ -147,9 +147,10 @@ GRIDS = [(4.0, 0.2), (2.0, 0.1), (1.0, 0.05), (0.5, 0.025)]
     pytest.param(("Meskel square-1", "Legehar", 95.0), id="climb", marks=pytest.mark.xfail(
         strict=True, reason="measured: on the 2.767 deg climb (constant model, receptivity "
         "1) the DP's re-costed net energy rises as the grid is refined from 4 m / 0.2 m/s to "
-        "1 m / 0.05 m/s (35.1413, 35.1449, 35.1461 MJ), then falls at 0.5 m / 0.025 m/s "
-        "(35.1354 MJ); the converged NLP is 35.1206 MJ. Issue 18 part 4 asks for a "
-        "monotone decrease: not met here")),
+        "1 m / 0.05 m/s (35.1335, 35.1455, 35.1478 MJ on the 0.01 m/s costing lattice, "
+        "2026-12-20; 35.1413, 35.1449, 35.1461 MJ on the 0.05 m/s one), then falls at 0.5 m "
+        "/ 0.025 m/s (35.1355 MJ); the converged NLP is 35.1206 MJ. Issue 18 part 4 asks for "
+        "a monotone decrease: not met here")),
 ])
 def test_dp_error_shrinks_monotonically_as_the_grid_is_refined(case):
     """Constant model, receptivity 1: the DP's re-costed net energy at 4 m / 0.2 m/s, 2 m /

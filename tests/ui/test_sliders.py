@@ -211,6 +211,21 @@ def _wait_new_figure(page, explorer, old: str, bound_s: float) -> float:
     return time.monotonic() - t0
 
 
+def _steady_boxes(page, slider, handle, tries: int = 20):
+    """The slider's track and handle boxes once two readings 250 ms apart agree (scrolled
+    into view first)."""
+    last = None
+    for _ in range(tries):
+        slider.scroll_into_view_if_needed()
+        boxes = (slider.locator(".noUi-target, .slider").first.bounding_box(),
+                 handle.bounding_box())
+        if boxes == last and None not in boxes:
+            return boxes
+        last = boxes
+        page.wait_for_timeout(250)
+    return last
+
+
 def _readout(slider) -> str:
     return slider.evaluate(
         "s => { const r = s.querySelector('.widget-readout');"
@@ -287,17 +302,22 @@ def _check_notebook(page, lab, notebook) -> None:
             handle = s.locator(".noUi-handle").first
             eh = explorer.element_handle()
 
-            # by drag: from the handle 50 px towards the middle of the track
-            track = s.locator(".noUi-target, .slider").first.bounding_box()
-            hb = handle.bounding_box()
-            x0, y0 = hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
-            dx = 50 if x0 < track["x"] + track["width"] / 2 else -50
+            # by drag: from the handle 50 px towards the middle of the track, once the slider
+            # stands still on screen (images above it load lazily and move it: a drag aimed at
+            # where it was a moment ago misses it; CI of 2026-12-20 and a local run after it)
             before, old = _readout(s), _figure_src(explorer)
-            page.mouse.move(x0, y0)
-            page.mouse.down()
-            for step in range(1, 6):
-                page.mouse.move(x0 + dx * step / 5, y0)
-            page.mouse.up()
+            for _attempt in range(4):
+                track, hb = _steady_boxes(page, s, handle)
+                x0, y0 = hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
+                dx = 50 if x0 < track["x"] + track["width"] / 2 else -50
+                page.mouse.move(x0, y0)
+                page.mouse.down()
+                for step in range(1, 6):
+                    page.mouse.move(x0 + dx * step / 5, y0)
+                page.mouse.up()
+                page.wait_for_timeout(300)
+                if _readout(s) != before:
+                    break
             dt = _wait_new_figure(page, eh, old, MOVE_BOUND_S)
             after = _readout(s)
             assert after != before, f"{name} {label}: drag did not move the slider ({before})"

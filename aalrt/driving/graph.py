@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..physics.blending import electric_brake_limit, regen_power
+from ..physics.blending import electric_brake_limit, electric_force_for_power, regen_power
 from ..physics.resistance import (
     grade_resistance,
     running_resistance,
@@ -840,13 +840,7 @@ class _Lattice:
         p_aux = float(vehicle.aux_power_W)
         if (self.el is not None and self.receptivity < 1.0 and p_aux > 0
                 and vehicle.regen_model in ("constant", "physical")):
-            if vehicle.regen_model == "constant":
-                eta, loss = float(vehicle.regen_constant), 0.0
-            else:
-                eta, loss = (float(vehicle.regen_chain_efficiency),
-                             float(vehicle.regen_noload_loss_W))
-            with np.errstate(divide="ignore"):
-                f_x = np.where(c > 0, (p_aux + loss) / (eta * np.where(c > 0, c, 1.0)), np.inf)
+            f_x = electric_force_for_power(p_aux, c, vehicle)
             a_x = (f_x + Rc + self.tf) / m  # deceleration: > 0 slowing, < 0 gaining speed
             bad_x = ~np.isfinite(f_x) | (f_x > FEc * (1 + 1e-12)) | (a_x == 0) | (
                 a_x > vehicle.decel_limit) | (a_x < -vehicle.accel_limit)
@@ -1086,7 +1080,8 @@ class _Lattice:
         # 2: the electric brake at its limit (slowing: hold v_a first; gaining: hold v_b after)
         # 3: the electric brake at the auxiliaries' power (only where it exists: receptivity
         # below 1, :attr:`aux`), the same way
-        for el in (self.el, self.aux) if self.aux is not None else (self.el,):
+        curves = [self.el] if self.aux is None else [self.el, self.aux]
+        for el in curves:
             if el is None:
                 out.append((np.full(pa.shape, np.inf), np.full(pa.shape, np.inf)))
                 continue
@@ -1140,12 +1135,12 @@ class _Lattice:
             acc = (ws**2 - us**2) / (2 * ds_)
             new = np.r_[True, np.abs(np.diff(acc)) > 1e-12 * np.maximum(np.abs(acc[1:]), 1e-9)]
             first = np.flatnonzero(new)
-            ends = np.cumsum(ds_)[np.r_[first[1:] - 1, ps.size - 1]]
+            last = np.r_[first[1:] - 1, ps.size - 1]
+            ends = np.cumsum(ds_)[last]
             starts = np.r_[0.0, ends[:-1]]
             sums = {k: np.add.reduceat(cols[k], first) for k in _ENERGY_KEYS}
             for k in ("force", "electric_force", "friction_force"):
                 sums[k] = np.add.reduceat(cols[k] * ds_, first) / (ends - starts)
-            last = np.r_[first[1:] - 1, ps.size - 1]
             for q in range(first.size):
                 rows.append((a0 + starts[q], a0 + ends[q], float(us[first[q]]),
                              float(ws[last[q]]), {k: float(sums[k][q]) for k in keys}))

@@ -128,6 +128,39 @@ def regen_power(electric_force, brake_force, speed, decel, vehicle: Vehicle,
     return out if out.ndim else float(out)
 
 
+def electric_force_for_power(power_W, speed, vehicle: Vehicle, model: str | None = None):
+    """Electric braking force at which the traction chain delivers ``power_W``: the inverse
+    of :func:`regen_power` in F_e, where it has one in closed form. [N]
+
+    ``"constant"``: F_e = P / (eta v); ``"physical"``: F_e = (P + P_nl) / (eta_chain v), the
+    no-load loss P_nl included. The efficiency of ``"thesis"`` and ``"wang_rakha"`` depends
+    on the deceleration, so they have no such inverse (ValueError). inf where ``speed`` is 0.
+
+    Parameters
+    ----------
+    power_W : numeric
+        Electrical power P_el > 0, before the auxiliaries' share. [W]
+    speed : numeric
+        Train speed. [m/s]
+    vehicle : Vehicle
+    model : str, optional
+        ``"constant"`` or ``"physical"``; the vehicle's ``regen_model`` by default.
+    """
+    model = model or vehicle.regen_model
+    if model == "constant":
+        eta, loss = float(vehicle.regen_constant), 0.0
+    elif model == "physical":
+        eta, loss = float(vehicle.regen_chain_efficiency), float(vehicle.regen_noload_loss_W)
+    else:
+        raise ValueError(f"electric_force_for_power: model must be 'constant' or 'physical' "
+                         f"(P_el(F_e) inverts in closed form only there), got {model!r}")
+    v = np.asarray(speed, dtype=float)
+    with np.errstate(divide="ignore"):
+        out = np.where(v > 0, (np.asarray(power_W, dtype=float) + loss)
+                       / (eta * np.where(v > 0, v, 1.0)), np.inf)
+    return out if out.ndim else float(out)
+
+
 def split_regen(regen_power_W, vehicle: Vehicle, receptivity: float = 1.0):
     """Share regenerated power between the vehicle's auxiliaries and the line. [W]
 

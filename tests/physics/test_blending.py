@@ -173,3 +173,16 @@ def test_holding_brake_regenerates_under_physical_not_under_thesis():
 def test_bad_blending_parameters_are_named(field, value):
     with pytest.raises(ValueError, match=field):
         aalrt.Vehicle.aalrt(**{field: value})
+
+
+@given(p=st.floats(1e3, 5e5), v=st.floats(0.5, 25.0))
+@settings(max_examples=50, deadline=None)
+def test_electric_force_for_power_inverts_regen_power(p, v):
+    """F_e = electric_force_for_power(P, v) gives regen_power(F_e, v) = P under the two
+    models where P_el(F_e) inverts in closed form (the DP's auxiliaries' arc uses it)."""
+    for veh in (PHYS, aalrt.Vehicle.aalrt(regen_model="constant")):
+        f = blending.electric_force_for_power(p, v, veh)
+        assert blending.regen_power(f, f, v, 0.0, veh) == pytest.approx(p, rel=1e-12)
+    assert blending.electric_force_for_power(p, 0.0, PHYS) == np.inf
+    with pytest.raises(ValueError, match="'constant' or 'physical'"):
+        blending.electric_force_for_power(p, v, THESIS)

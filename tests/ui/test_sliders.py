@@ -154,11 +154,16 @@ def _run_all(page) -> None:
     page.click(".lm-Menu-itemLabel:text-is('Run All Cells')")
 
 
-def _kernels_idle(lab) -> bool:
-    """Whether every kernel of the server reports ``execution_state`` idle (REST API)."""
+def _kernels(lab) -> list[dict]:
+    """The server's kernels (REST API ``/api/kernels``)."""
     base, token, _ = lab
     with urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=10) as r:
-        kernels = json.load(r)
+        return json.load(r)
+
+
+def _kernels_idle(lab) -> bool:
+    """Whether every kernel of the server reports ``execution_state`` idle."""
+    kernels = _kernels(lab)
     return bool(kernels) and all(k.get("execution_state") == "idle" for k in kernels)
 
 
@@ -246,9 +251,7 @@ def test_notebook_sliders(lab, browser, notebook):
 def _shutdown_kernels(lab) -> None:
     """Stop the server's kernels (REST API), so the next notebook gets the CPU."""
     base, token, _ = lab
-    with urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=10) as r:
-        kernels = json.load(r)
-    for k in kernels:
+    for k in _kernels(lab):
         req = urllib.request.Request(f"{base}/api/kernels/{k['id']}?token={token}",
                                      method="DELETE")
         urllib.request.urlopen(req, timeout=30).close()

@@ -19,7 +19,7 @@ from ..physics.traction import tractive_effort
 from . import kernel as _dp_kernel
 from .edge import _TOL, N_SUB, V_LOW, _curve_force, _track, _uniform_step, edge_energy
 from .result import _steps_frame
-from .track import split_on_track, track_pieces
+from .track import bend_sections, split_on_track, track_pieces
 
 
 # ----------------------------------------------------------------- the DP
@@ -44,40 +44,92 @@ steps left the DP +0.17 % of the traction energy above the converged NLP, 192 st
 :data:`DV_FINE` 0.01) +0.07 % (issue 18; ``benchmarks/accuracy.py``). The added edges are
 few (a handful per speed level). [-]"""
 
-TF_CURVES = 3
-"""At most this many distinct track forces of a run's sections get edges following their own
-coast and full-traction curves (the lowest and highest always). [-]"""
+TF_CURVES = 5
+"""The track forces of the run's sections that cover the most distance, at most this many, get
+edges following their own coast, full-traction and braking curves (besides the lowest and
+highest force, which always do). [-]"""
 
 MERGE_STEPS = 8
 """A run of consecutive track pieces each shorter than this many distance steps (a profile
 sampled every metre or so: a smooth hill, a vertical curve) is one section of the DP's grid,
 of at least this length, rather than a section per piece (where no edge could span more than
 one piece and the train could neither coast nor keep its speed on a coarse speed grid:
-issue 18's 305 s minimum on a 103 s hill). The DP costs such a section on its pieces' mean
-track force (full traction planned on the largest, the electric brake on the smallest, so
-the path stays within the limits on every piece); the result's energies are its path
-re-costed exactly on the pieces (:meth:`_Graph.evaluate`), the DP's own sum is
-``options["dp_net_energy_J"]``. [-]"""
+issue 18's 305 s minimum on a 103 s hill). The DP costs such a section exactly in the speed
+coordinate z (:data:`MERGE_BEND`; the former costing: on its pieces' mean track force, full
+traction planned on the largest, the electric brake on the smallest); the result's energies
+are its path re-costed on the pieces in true speeds (:meth:`_Graph.evaluate`), the DP's own
+sum is ``options["dp_net_energy_J"]``. [-]"""
 
 
-def _merge_short(bps, min_len, hard):
+MERGE_BEND = True
+"""Cost a merged section (:data:`MERGE_STEPS`) exactly: at its pieces' mean track force in the
+speed coordinate z = v^2 + 2 psi(s) / M_ef, psi the potential of the pieces' deviation from
+the mean (:func:`aalrt.driving.track.bend_sections`, as inside clothoids), so that its edges
+are the true motions on its pieces and the sections can be long (:data:`MERGE_BEND_M`);
+``False``: the former costing, the mean force with v^2 linear in s and the limits planned on
+the extreme pieces (``_Lattice.approx``), sections of :data:`MERGE_STEPS` steps. On the 2.4 km
+climb-level-descent profile (150 m transitions sampled every metre, constant model,
+receptivity 1) the former left the DP +1.89 / +1.61 / +1.36 / +1.34 % of the traction energy
+above the converged NLP at 4 / 2 / 1 / 0.5 m (no edge could coast through a transition), this
++0.50 / +0.36 / +0.18 / +0.10 % (with the braking curves of :data:`TF_CURVES`; issue 18). [-]"""
+
+MERGE_BEND_M = 400.0
+"""Longest merged section when :data:`MERGE_BEND` (at least :data:`MERGE_STEPS` steps, and
+within :data:`BEND_SHIFT_MAX`): long enough for coasting edges through a smooth transition
+(a 150 m one is one section). [m]"""
+
+
+BEND_SHIFT_MAX = 20.0
+"""Largest |2 psi / M_ef| of a merged section when :data:`MERGE_BEND` (the potential of its
+pieces' deviation from their mean, :func:`aalrt.driving.track.bend_sections`): a section
+grows past :data:`MERGE_STEPS` steps only while its potential stays within this (a 150 m
+transition of 20 permil: about 9). The DP's speeds sqrt(z) then differ from the true speeds
+by up to 20 / (2 v) (0.5 m/s at 20 m/s); the energies are re-costed in true speeds, the
+speed-dependent limits are taken at their lowest over the true speeds a lattice speed stands
+for (``_Lattice(shift=...)``), the rate limits are tightened by the section's largest
+deviation, and the running time the search meets is the true one
+(:data:`aalrt.driving.search.TRUE_TIME_TOL_S`). Measured on the climb-level-descent profile at
+1 m: a bound of 2 left +0.26 % (sections cut short), 20 and none +0.18 %; the sampled hill's
+minimum running time (tests/driving/test_driving_exact.py) is +1.1 % over flat-out at 20,
++2.2 % with none (the limits taken over too wide a range of speeds). [m^2/s^2]"""
+
+
+def _shift_ok(x, f, m, bound):
+    """Whether the potential of forces ``f`` on the intervals between positions ``x`` (its
+    deviation from their mean) stays within |2 psi / m| <= ``bound``."""
+    work = np.r_[0.0, np.cumsum(f * np.diff(x))]
+    psi = work - work[-1] * (x - x[0]) / (x[-1] - x[0])
+    return float(np.max(np.abs(psi))) * 2.0 / m <= bound
+
+
+def _merge_short(bps, min_len, hard, max_len=None, force=None, m=None):
     """Section bounds with runs of pieces shorter than ``min_len`` joined into sections of at
-    least ``min_len`` (never across a bound in ``hard``: the speed limits); a lone short
-    piece stays a section of its own (exact). Returns (bounds, merged flag per section)."""
+    least ``min_len`` (never across a bound in ``hard``: the speed limits), and growing up to
+    ``max_len`` where given (while the potential of the forces ``force`` on the pieces stays
+    within :data:`BEND_SHIFT_MAX` for the mass ``m``); a lone short piece stays a section of
+    its own (exact). Returns (bounds, merged flag per section)."""
     lens = np.diff(bps)
+    max_len = min_len if max_len is None else max(float(max_len), min_len)
     out, merged = [float(bps[0])], []
     acc = 0  # pieces in the open group of short pieces
     bps_start = out[0]  # where the open group starts
+    q0 = 0  # the open group's first piece
     for q, ln in enumerate(lens.tolist()):
         b = float(bps[q + 1])
         start_hard = any(abs(out[-1] - h) < 1e-9 for h in hard)
-        if ln < min_len and acc and out[-1] - bps_start < min_len and not start_hard:
+        open_len = out[-1] - bps_start
+        grow = open_len < min_len or (
+            open_len + ln <= max_len + 1e-9
+            and (force is None or _shift_ok(bps[q0:q + 2], force[q0:q + 1], m,
+                                            BEND_SHIFT_MAX)))
+        if ln < min_len and acc and grow and not start_hard:
             out[-1] = b  # extend the open group
             acc += 1
             merged[-1] = True
             continue
         if ln < min_len:
             bps_start = out[-1]
+            q0 = q
             acc = 1
         else:
             acc = 0
@@ -117,7 +169,13 @@ class _Graph:
         hard = {0.0, L}
         if prof is not None:
             hard |= {float(x) for x in np.clip(prof.speed_limit[:, 0], 0.0, L)}
-        bps, self.merged = _merge_short(bps, MERGE_STEPS * ds, hard)
+        f_int = tp.force[tp.index(0.5 * (bps[:-1] + bps[1:]))] if MERGE_BEND else None
+        bps, self.merged = _merge_short(bps, MERGE_STEPS * ds, hard,
+                                        MERGE_BEND_M if MERGE_BEND else None, f_int,
+                                        vehicle.effective_mass_kg)
+        self.bend = MERGE_BEND and bool(self.merged.any())
+        if self.bend:  # merged sections costed exactly in z (track.bend_sections)
+            tp = self.track = bend_sections(tp, bps, self.merged)
         n_cells = np.maximum(np.ceil(np.diff(bps) / ds - 1e-9), 1).astype(np.int64)
         nodes = [np.array([0.0])]
         for a_, b_, n_ in zip(bps[:-1], bps[1:], n_cells, strict=True):
@@ -148,8 +206,9 @@ class _Graph:
         self.node_ok[0, :] = np.arange(J) == self.j_start
         self.node_ok[N, :] = self.node_ok[N] & (np.arange(J) == self.j_end)
         m = vehicle.effective_mass_kg
-        if tp.bent:  # clothoids: the DP's speeds are sqrt(z), z = v^2 + 2 psi / M_ef (track.py)
-            self._bend_nodes(bps, n_cells, lim)
+        if tp.bent:  # clothoids, bent merged sections: the DP's speeds are sqrt(z),
+            # z = v^2 + 2 psi / M_ef (track.py), within the line speed in true speeds too
+            self._bend_nodes(bps, n_cells, np.minimum(lim, vehicle.line_speed))
         track_force = grade_resistance(grad_mid, vehicle) + _curve_force(rad_mid, vehicle)
         self.grad_mid, self.track_force_mid = grad_mid, np.asarray(track_force, dtype=float)
 
@@ -166,13 +225,20 @@ class _Graph:
         # the coasts (b) and full-traction curves (c) of every kind of track, not only the
         # most favourable one: on a profile with a descent, full traction on the level
         # otherwise has no edge of its own and accelerates with holds (issue 18)
-        tf_sec, i_sec = np.unique(np.round(self.track_force_mid, 6), return_index=True)
-        if len(tf_sec) > TF_CURVES:
-            q_ = np.unique(np.round(np.quantile(np.arange(len(tf_sec)),
-                                                np.linspace(0, 1, TF_CURVES))).astype(int))
-            tf_sec, i_sec = tf_sec[q_], i_sec[q_]
-        tf_curve = {float(f_): float(grad_mid[i_]) for f_, i_ in
-                    zip(tf_sec.tolist(), i_sec.tolist(), strict=True)}
+        # the DP's force on each section: a merged one's mean (bent: exact in z), else its
+        # piece's; the TF_CURVES forces that cover the most distance, besides the extremes
+        f_of, g_of = np.empty(len(n_cells)), np.empty(len(n_cells))
+        for q in range(len(n_cells)):
+            lo_, hi_ = int(tp.index(bps[q] + 1e-9)), int(tp.index(bps[q + 1] - 1e-9))
+            sl = slice(lo_, hi_ + 1)
+            wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
+            f_of[q] = float(np.average(tp.force[sl], weights=wt))
+            g_of[q] = float(tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))])
+        f_key = np.round(f_of, 6)
+        tf_sec, inv = np.unique(f_key, return_inverse=True)
+        cover = np.bincount(inv, weights=np.diff(bps))
+        top = np.argsort(-cover, kind="stable")[:TF_CURVES]
+        tf_curve = {float(tf_sec[i_]): float(g_of[np.flatnonzero(inv == i_)[0]]) for i_ in top}
         tf_set = sorted(set(tf_set) | set(tf_curve))
         jj = np.arange(J)
         extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
@@ -205,6 +271,10 @@ class _Graph:
                                 for f_, g_ in tf_curve.items() if f_ != tf_min]
         lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
                    for tf_ in {tf_min, tf_max}}
+        for f_, g_ in tf_curve.items():  # the braking curves on the commonest tracks too
+            if f_ not in lat_brk:
+                lat_brk[f_] = _Lattice(vehicle, dv, J, g_, f_, 0.0, receptivity,
+                                       dv_fine=dv_fine)
         mv = lat_fav.mv
 
         def curve_dist(cv, p_a, p_b, bad="B"):  # inf where the curve cannot make the change
@@ -289,7 +359,21 @@ class _Graph:
         jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
         sec_row = np.empty(len(n_cells), dtype=np.int64)
         for q in range(len(n_cells)):
-            if self.merged[q]:  # a run of short pieces: the costing lattice of its mix
+            shift = None
+            if self.merged[q] and self.bend:  # exact in z at the pieces' mean force
+                lo_ = int(tp.index(bps[q] + 1e-9))
+                hi_ = int(tp.index(bps[q + 1] - 1e-9))
+                sl = slice(lo_, hi_ + 1)
+                wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
+                g_ = tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))]
+                x_ = np.r_[bps[q], bps[q + 1], tp.psi_x[(tp.psi_x > bps[q])
+                                                        & (tp.psi_x < bps[q + 1])]]
+                sh_ = 2.0 * tp.psi(x_) / m
+                shift = (round(min(float(sh_.min()), 0.0), 9),
+                         round(max(float(sh_.max()), 0.0), 9))
+                tkey = (round(float(tp.section_force[q]), 6), round(float(g_), 9),
+                        float(np.average(tp.tunnel[sl], weights=wt)), None, None, shift)
+            elif self.merged[q]:  # a run of short pieces: the costing lattice of its mix
                 lo_ = int(tp.index(bps[q] + 1e-9))
                 hi_ = int(tp.index(bps[q + 1] - 1e-9))
                 sl = slice(lo_, hi_ + 1)
@@ -317,8 +401,8 @@ class _Graph:
                         vehicle, accel_limit=vehicle.accel_limit - dev / m,
                         decel_limit=vehicle.decel_limit - dev / m)
                     lattices[tkey + (dev,)] = _Lattice(veh_q, dv, J, tkey[1], tkey[0], tkey[2],
-                                                       receptivity, *tkey[3:],
-                                                       dv_fine=dv_fine)
+                                                       receptivity, *tkey[3:5],
+                                                       dv_fine=dv_fine, shift=shift)
                 lat = lattices[tkey + (dev,)]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
@@ -762,7 +846,7 @@ class _Lattice:
     """
 
     def __init__(self, vehicle, dv, n_levels, gradient_deg, track_force_N, tunnel,
-                 receptivity, tf_max=None, tf_min=None, dv_fine=None):
+                 receptivity, tf_max=None, tf_min=None, dv_fine=None, shift=None):
         self.vehicle, self.receptivity = vehicle, float(receptivity)
         self.gradient, self.tf, self.tunnel = float(gradient_deg), float(track_force_N), float(
             tunnel)
@@ -797,6 +881,21 @@ class _Lattice:
             else:
                 fe = np.minimum(electric_brake_limit(x, self.gradient, vehicle),
                                 m * vehicle.decel_limit)
+            if shift is not None:  # a bent merged section: the limits at their lowest over
+                # the true speeds sqrt(x^2 - 2 psi / M_ef) (both monotone or unimodal in v,
+                # so the lowest is at one end of the range)
+                # ... less the resistance's excess over its value at x (taken for the motion)
+                # at the other true speeds: the wheel force the true motion needs is the
+                # lattice's plus R(v) - R(x)
+                for v_ in (np.sqrt(np.maximum(x**2 - shift[1], 0.0)),
+                           np.sqrt(np.maximum(x**2 - shift[0], 0.0))):
+                    d_r = _resistance(v_, vehicle, self.tunnel) - r
+                    ft = np.minimum(ft, tractive_effort(v_, self.gradient, vehicle)
+                                    - np.maximum(d_r, 0.0))
+                    if vehicle.regen_model != "wang_rakha":
+                        fe = np.minimum(fe, electric_brake_limit(v_, self.gradient, vehicle)
+                                        - np.maximum(-d_r, 0.0))
+                fe = np.maximum(fe, 0.0)
             return (np.broadcast_to(np.asarray(r, dtype=float), x.shape).copy(),
                     np.broadcast_to(ft, x.shape).copy(),
                     np.broadcast_to(np.asarray(fe, dtype=float), x.shape).copy())

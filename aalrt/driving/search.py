@@ -106,6 +106,8 @@ def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
         _check_boundary(vehicle, segment, v_start, v_end)
     g = _graph_ or _graph(vehicle, segment, 1.0, ds, dv, max_span, None, v_start, v_end)
     path, _ = g.solve(1.0, w_energy=1e-9)
+    if g.track.bent:  # the DP's own time is in sqrt(z): the path's true time
+        return float(np.sum(g.evaluate(path)[0]["dt"]))
     return g.totals(path)[0]
 
 
@@ -180,7 +182,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
         opts.update(lagrange_multiplier=lam, duality_gap_bound_J=0.0, passes=1)
         return _result(g, path, "optimal", r, opts)
     search = _TimeSearch(g, lam_guess, _CoarseGuess.make(g, max_span, lam_guess), band=band)
-    path, info = search.meet(float(running_time_s), time_tol_s, gap_tol, max_passes)
+    path, info = _meet_true(search, float(running_time_s), time_tol_s, gap_tol, max_passes)
     opts.update(info)
     res = _result(g, path, "optimal", r, opts)
     _warn_time(res, float(running_time_s), time_tol_s)
@@ -214,18 +216,51 @@ def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivit
         if at_least_minimum and (search.fast is not None or T < search.guess_t_fast() + 1.0):
             T = max(T, search.t_fast)
         try:
-            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+            path, info = _meet_true(search, T, time_tol_s, gap_tol, max_passes)
         except ValueError:
             if not (at_least_minimum and search.fast is not None and T < search.fast[0]):
                 raise
             T = search.fast[0]  # below the grid's minimum after all: raised to it
-            path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+            path, info = _meet_true(search, T, time_tol_s, gap_tol, max_passes)
         opts = dict(ds_m=g.ds, dv_m_s=g.dv, max_span=max_span, target_time_s=T,
                     time_penalty=None, **bounds, **info)
         out.append(_result(g, path, "optimal", r, opts))
         _warn_time(out[-1], T, time_tol_s)
         _warn_costing(out[-1])
     return out
+
+
+TRUE_TIME_TOL_S = 1e-3
+"""Where the DP works in the speed coordinate z = v^2 + 2 psi / M_ef (clothoids, merged
+sections: :mod:`aalrt.driving.track`), its own running time takes the speeds sqrt(z) for the
+true speeds; a path whose true running time exceeds the target by more than this is searched
+again for the target less the difference (up to 3 times), so that the result is not late by
+the coordinate's bias (0.2 s over 15 km on a section of CH_StGallen_Wil at 20 m). [s]"""
+
+
+def _meet_true(search, T, time_tol_s, gap_tol, max_passes):
+    """:meth:`_TimeSearch.meet` at T, then, where the grid bends (z coordinate), again at T
+    less the path's true lateness until it is within :data:`TRUE_TIME_TOL_S` (or 3 times);
+    ``info["time_short_s"]`` is then T less the path's true running time."""
+    path, info = search.meet(T, time_tol_s, gap_tol, max_passes)
+    g = search.g
+    if not g.track.bent or info.get("time_short_s", 0.0) < 0:
+        return path, info
+    target, tries = T, 0
+    while True:
+        late = float(np.sum(g.evaluate(path)[0]["dt"])) - T
+        info["time_short_s"] = -late
+        if late <= TRUE_TIME_TOL_S or tries == 3:
+            return path, info
+        tries += 1
+        target -= late + 0.5 * TRUE_TIME_TOL_S
+        try:
+            path_n, info_n = search.meet(target, time_tol_s, gap_tol, max_passes)
+        except ValueError:
+            return path, info
+        if info_n.get("time_short_s", 0.0) < 0:
+            return path, info  # below the grid's minimum: the path found stays
+        path, info = path_n, dict(info_n, true_time_target_s=target)
 
 
 class _CoarseGuess:

@@ -26,6 +26,7 @@ the benchmark ``benchmarks/clothoid.py``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -71,7 +72,11 @@ class TrackPieces:
         Largest |curve force - its mean| on each piece (0 outside clothoids). [N]
     psi_x, psi_v : numpy.ndarray
         Positions [m] and values [J] of the potential psi of the curve force's deviation from
-        each clothoid piece's mean (module docstring), linear between them, zero outside.
+        each clothoid piece's mean (module docstring), linear between them, zero outside;
+        with the DP grid's merged sections' potentials added (:func:`bend_sections`).
+    section_force : numpy.ndarray or None
+        The mean track force of each merged section of the DP's grid, NaN for the others
+        (:func:`bend_sections`; None: not made for a grid). [N]
     """
 
     start: np.ndarray
@@ -82,6 +87,7 @@ class TrackPieces:
     deviation: np.ndarray | None = None
     psi_x: np.ndarray | None = None
     psi_v: np.ndarray | None = None
+    section_force: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -183,6 +189,54 @@ def track_pieces(segment, vehicle) -> TrackPieces:
     return TrackPieces(start, end, force, grad, tun, dev,
                        np.concatenate(psi_x) if psi_x else np.zeros(0),
                        np.concatenate(psi_v) if psi_v else np.zeros(0))
+
+
+def bend_sections(tp: TrackPieces, bounds, merged) -> TrackPieces:
+    """The track with the potential of every merged section of the DP's grid added.
+
+    A merged section (a run of short pieces of different track force, a profile sampled every
+    metre: :data:`aalrt.driving.graph.MERGE_STEPS`) is costed by the DP at its pieces' mean
+    force F_bar; the deviation F(s) - F_bar has the potential
+    psi(s) = integral of (F - F_bar) from the section's start (zero at both its ends,
+    piecewise linear on its pieces), which is added to the clothoids' (module docstring), so
+    that the DP's motions with z = v^2 + 2 psi / M_ef linear in s are the true motions on the
+    section's pieces as they are. Each piece of a merged section gets the section's largest
+    |F - F_bar| (plus its own clothoid deviation) as its ``deviation`` (the rate limits are
+    tightened by it). ``bounds``: the sections' bounds [m]; ``merged``: a flag per section.
+
+    Returns
+    -------
+    TrackPieces
+        ``tp`` with ``deviation``, ``psi_x`` and ``psi_v`` extended (the pieces, forces and
+        gradients as they are), and the mean force of every merged section in
+        ``section_force`` (NaN for the others). [N]
+    """
+    bounds = np.asarray(bounds, dtype=float)
+    merged = np.asarray(merged, dtype=bool)
+    dev = np.array(tp.deviation if tp.deviation is not None else np.zeros(tp.n), dtype=float)
+    xs, vs = [], []
+    sec_force = np.full(merged.size, np.nan)
+    for q in np.flatnonzero(merged).tolist():
+        a, b = float(bounds[q]), float(bounds[q + 1])
+        lo, hi = int(tp.index(a + 1e-9)), int(tp.index(b - 1e-9))
+        sl = slice(lo, hi + 1)
+        x = np.r_[a, np.clip(tp.end[sl], a, b)]
+        x[-1] = b
+        f = tp.force[sl]
+        mean = float(np.sum(f * np.diff(x)) / (b - a))
+        sec_force[q] = mean
+        psi = np.r_[0.0, np.cumsum((f - mean) * np.diff(x))]
+        psi[-1] = 0.0
+        dev[sl] = dev[sl] + float(np.max(np.abs(f - mean)))
+        xs.append(x)
+        vs.append(psi)
+    if not xs:
+        return dataclasses.replace(tp, section_force=sec_force)
+    x_m, v_m = np.concatenate(xs), np.concatenate(vs)
+    x_all = np.unique(np.r_[x_m, tp.psi_x if tp.bent else np.zeros(0)])
+    v_all = np.interp(x_all, x_m, v_m, left=0.0, right=0.0) + tp.psi(x_all)
+    return dataclasses.replace(tp, deviation=dev, psi_x=x_all, psi_v=v_all,
+                               section_force=sec_force)
 
 
 def split_on_track(tp: TrackPieces, s_a, s_b, v_a, v_b, n_sub):

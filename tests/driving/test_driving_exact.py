@@ -142,7 +142,8 @@ def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     go faster than about 5 m/s ("running time 114 s below the minimum 305.24 s" against
     103.3 s flat-out). Runs of short pieces are now joined into sections of at least
     MERGE_STEPS distance steps. The grid's minimum running time lies within 8 % of the
-    off-grid flat-out time (measured +3.3 % at 4 m / 0.2 m/s since full-traction edges are
+    off-grid flat-out time (measured +1.1 % at 4 m / 0.2 m/s since merged sections are
+    costed in z, graph.MERGE_BEND, its true time now; +3.3 % before, since full-traction edges are
     built for up to three track forces of a section, +5.3 % with them for the most
     favourable one only, against +0.007 % on the level run at this grid (+0.05 % on the 0.05 m/s
     costing lattice): full traction on a
@@ -161,6 +162,87 @@ def test_minimum_time_on_a_profile_sampled_every_metre_is_near_flat_out():
     assert res.time_s <= 1.1 * t_flat + 1e-6
     fine = res.recost()
     assert abs(fine["net_energy_J"] - res.net_energy_J) <= 5e-4 * res.traction_energy_J
+
+
+def _cld():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    import test_driving_recost as trc
+
+    return trc.climb_level_descent_segment(), trc.TIMES["climb-level-descent"]
+
+
+@pytest.mark.parametrize("receptivity", [1.0, 0.0])
+def test_merged_sections_bent_coast_through_transitions_within_the_limits(receptivity):
+    """Merged sections costed in z = v^2 + 2 psi / M_ef (``graph.MERGE_BEND``) on the 2.4 km
+    climb-level-descent profile (150 m transitions sampled every metre), 2 m / 0.1 m/s,
+    constant model: the path is cheaper than with the former costing (mean force, v^2 linear,
+    sections of MERGE_STEPS steps: measured 12.5182 -> 12.3781 MJ at receptivity 1,
+    18.0006 -> 17.7058 MJ at 0; the converged NLP is 12.3037 / 17.6504 MJ), it costs what
+    the result says, and in true speeds it stays within every limit (tractive effort, the
+    line speed: the DP's speeds are sqrt(z), so the limits are taken at their lowest over
+    the true speeds a lattice speed stands for) and arrives within the running time."""
+    import _recost as oracle
+
+    from aalrt.driving import graph
+    from aalrt.driving.search import TRUE_TIME_TOL_S
+
+    veh = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg, T = _cld()
+    grid = dict(ds=2.0, dv=0.1)
+    res = optimal_run(veh, seg, running_time_s=T, receptivity=receptivity, **grid)
+    assert res.options["merged_sections"] > 0
+    assert res.time_s <= T + TRUE_TIME_TOL_S
+    rc = oracle.recost(veh, seg, res, receptivity)
+    assert abs(rc.net_J - res.net_energy_J) <= 5e-4 * res.traction_energy_J
+    lim = rc.limits
+    assert lim["traction_over_effort"] <= 1e-6, lim
+    assert lim["speed_over_limit"] <= 1e-6, lim
+    assert lim["accel_over_limit"] <= 1e-6 and lim["decel_over_limit"] <= 1e-6, lim
+    old = graph.MERGE_BEND
+    try:
+        graph.MERGE_BEND = False
+        before = optimal_run(veh, seg, running_time_s=T, receptivity=receptivity, **grid)
+    finally:
+        graph.MERGE_BEND = old
+    assert res.net_energy_J < before.net_energy_J - 5e-3 * res.traction_energy_J, (
+        res.net_energy_J, before.net_energy_J)
+
+
+def test_merged_section_grows_only_while_its_potential_is_small():
+    """``_merge_short``: a run of 1 m pieces grows past MERGE_STEPS steps up to MERGE_BEND_M
+    while |2 psi / M| of its forces' deviation stays within BEND_SHIFT_MAX; a bend stays
+    exact at the section's ends (psi = 0 there, so its nodes are true speeds)."""
+    from aalrt.driving.graph import BEND_SHIFT_MAX, _merge_short
+    from aalrt.driving.track import bend_sections, track_pieces
+
+    m = 1000.0
+    bps = np.arange(0.0, 301.0, 1.0)
+    level = np.zeros(300)
+    b, merged = _merge_short(bps, 8.0, {0.0, 300.0}, 400.0, level, m)
+    assert merged.all() and list(b) == [0.0, 300.0]  # no deviation: one section
+    ramp = np.linspace(-1.0, 1.0, 300) * 40.0 * m  # F - mean: +/- 40 N/kg, psi grows ~ L^2
+    b, merged = _merge_short(bps, 8.0, {0.0, 300.0}, 400.0, ramp, m)
+    assert merged.all() and len(b) > 2
+    for a_, b_ in zip(b[:-1], b[1:], strict=True):
+        sl = slice(int(a_), int(b_))
+        f = ramp[sl]
+        x = bps[int(a_):int(b_) + 1]
+        work = np.r_[0.0, np.cumsum(f)]
+        psi = work - work[-1] * (x - x[0]) / (x[-1] - x[0])
+        assert b_ - a_ <= 8.0 or 2 * np.max(np.abs(psi)) / m <= BEND_SHIFT_MAX + 1e-9
+    seg, _ = _cld()
+    veh = aalrt.Vehicle.aalrt()
+    tp = track_pieces(seg, veh)
+    bounds = np.array([0.0, 200.0, 350.0, 2400.0])
+    bt = bend_sections(tp, bounds, np.array([False, True, False]))
+    assert bt.psi(np.array([200.0, 350.0, 100.0, 1000.0])) == pytest.approx(0.0, abs=1e-6)
+    assert abs(bt.psi(275.0)) > 1e3  # J: the transition's deviation as potential
+    f_mean = bt.section_force[1]
+    inside = (tp.start >= 200.0) & (tp.end <= 350.0)
+    assert f_mean == pytest.approx(np.mean(tp.force[inside]), rel=1e-12)
 
 
 # ------------------------------------------------------ boundary speeds (issue 18 part 2)

@@ -142,8 +142,17 @@ def test_nlp_bad_input_is_named():
 GRIDS = [(4.0, 0.2), (2.0, 0.1), (1.0, 0.05), (0.5, 0.025)]
 
 
+def _cld():
+    """The 2.4 km climb-level-descent profile of tests/driving/test_driving_recost.py (150 m
+    raised-cosine transitions sampled every metre) at its running time."""
+    import test_driving_recost as trc
+
+    return trc.climb_level_descent_segment(), trc.TIMES["climb-level-descent"]
+
+
 @pytest.mark.parametrize("case", [
     pytest.param(("Ayat-2", "Ayat-1", 85.0), id="level"),
+    pytest.param((_cld, 1600), id="climb-level-descent"),
     pytest.param(("Meskel square-1", "Legehar", 95.0), id="climb", marks=pytest.mark.xfail(
         strict=True, reason="measured: on the 2.767 deg climb (constant model, receptivity "
         "1) the DP's re-costed net energy rises as the grid is refined from 4 m / 0.2 m/s to "
@@ -161,14 +170,25 @@ def test_dp_error_shrinks_monotonically_as_the_grid_is_refined(case):
     +0.380, +0.347, +0.149, +0.110 % of the NLP's traction energy (13.82 MJ) against the
     NLP at 800 intervals (7.97695 MJ re-costed; its re-costing still moved 0.023 % there,
     and converges to 7.97464 MJ at 3200 intervals, benchmarks/accuracy.py: +0.40, +0.36,
-    +0.17, +0.13 %), so the steps between grids (>= 0.03 %) exceed what the NLP has left."""
-    a, b, T = case
+    +0.17, +0.13 %), so the steps between grids (>= 0.03 %) exceed what the NLP has left.
+
+    The climb-level-descent profile (2.4 km, its transitions sampled every metre: merged
+    sections, costed in z since ``graph.MERGE_BEND``), against the NLP from 400 up to 1600
+    intervals: before ``MERGE_BEND`` +1.89, +1.61, +1.36, +1.34 % against the converged NLP
+    (no edge coasted through a transition); measured after it against the converged NLP
+    (12.3037 MJ, 3200 intervals): +0.50, +0.36, +0.18, +0.10 %."""
+    if callable(case[0]):
+        seg, T = case[0]()
+        n0, n_max = 400, case[1]
+    else:
+        a, b, T = case
+        seg = aalrt.Line.aalrt().segment(a, b)
+        n0, n_max = 200, 800
     v = aalrt.Vehicle.aalrt(regen_model="constant")
-    seg = aalrt.Line.aalrt().segment(a, b)
     dps = [optimal_run(v, seg, T, ds=ds, dv=dv) for ds, dv in GRIDS]
     nets = [oracle.recost(v, seg, d, 1.0).net_J for d in dps]
-    prev, prev_rc, n = None, None, 200
-    while n <= 800:
+    prev, prev_rc, n = None, None, n0
+    while n <= n_max:
         x = _best(v, seg, T, 1.0, n, (None, dps[-1]) if prev is None else (prev,))
         rc = oracle.recost(v, seg, x, 1.0).net_J
         if prev is not None and max(abs(x["net_energy_J"] - prev["net_energy_J"]),

@@ -44,6 +44,13 @@ steps left the DP +0.17 % of the traction energy above the converged NLP, 192 st
 :data:`DV_FINE` 0.01) +0.07 % (issue 18; ``benchmarks/accuracy.py``). The added edges are
 few (a handful per speed level). [-]"""
 
+COAST_STEPS = (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32, 40, -1, -2, -3, -4, -5, -6, -8,
+               -10, -13, -16, -20, -25, -32, -40)
+"""Speed changes [speed steps] of the natural-coast edges (b), each at the floor and ceiling
+span of the coast on each of the run's chief track forces: as many slowing as gaining, for
+coasts up a climb (on Market -> Ridge's 40 permil, 2 m per speed step, changes of at most 6
+steps left each coasting edge about 1 m off the coast, made up by ~1 kN of traction). [-]"""
+
 TF_CURVES = 5
 """The track forces of the run's sections that cover the most distance, at most this many, get
 edges following their own coast, full-traction and braking curves (besides the lowest and
@@ -251,7 +258,7 @@ class _Graph:
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
         # speed steps per span where the coast is fast, on descents)
-        for d_ in (1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32, 40, -1, -2, -3, -4, -6):
+        for d_ in COAST_STEPS:
             j_idx = jj[(jj + d_ >= 0) & (jj + d_ < J)]
             va_, vb_ = self.v[j_idx], self.v[j_idx + d_]
             r_b = running_resistance(0.5 * (va_ + vb_), vehicle)
@@ -387,6 +394,13 @@ class _Graph:
                 p0 = int(tp.index(0.5 * (bps[q] + bps[q + 1])))
                 tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
                         float(tp.tunnel[p0]))
+                if tp.bent and tp.deviation[p0] > 0:  # a clothoid: its limits as above
+                    x_ = np.r_[bps[q], bps[q + 1], tp.psi_x[(tp.psi_x > bps[q])
+                                                            & (tp.psi_x < bps[q + 1])]]
+                    sh_ = 2.0 * tp.psi(x_) / m
+                    shift = (round(min(float(sh_.min()), 0.0), 9),
+                             round(max(float(sh_.max()), 0.0), 9))
+                    tkey = tkey + (None, None, shift)
             # inside a clothoid the true acceleration is the lattice's minus dF / M_ef: the
             # rate limits tightened by the piece's largest deviation |dF| (track.py)
             lo_ = int(tp.index(bps[q] + 1e-9))

@@ -150,7 +150,9 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 CONVERGENCE = {  # measured: change of the scale below, time against the target, gap bounds
     ("Ayat-2", "Ayat-1"): (7.67484, 7.66997),  # -0.03 %, t -0.007/0 s, 5.6/8.9 kJ
     ("Ayat-1", "Ayat-2"): (7.46816, 7.45720),  # -0.07 %, t -0.007/-0.001 s, 8.5/0.9 kJ
-    ("Mazoria", "Chemical Co."): (11.85384, 11.85146),  # -0.01 %, t 0/-0.002 s, 4.1/4.7 kJ
+    # the braking curves and coasts of the five commonest track forces (graph.TF_CURVES,
+    # COAST_STEPS; 2026-12-20): 11.85384 / 11.85146 before, within the gap bounds
+    ("Mazoria", "Chemical Co."): (11.85416, 11.85223),  # -0.02 % (re-pinned)
     ("Chemical Co.", "Mazoria"): (3.03201, 3.01929),  # -0.11 %, t -0.001/0 s, 3.9/2.7 kJ
 }
 

@@ -104,7 +104,8 @@ and :meth:`_Graph.deviations` searches the paths one edge away from the pass's o
 base path up to a node, another edge, then the policy): the cheapest with time <= T, which
 meets T to within ``time_tol_s`` (0.02 s) in nearly all runs. Weak duality bounds how much
 better the true optimum at T could be: ``duality_gap_bound_J`` = J(path) - max over the
-evaluated lam of [L(lam) - lam T] >= 0; the search stops when it is below ``gap_tol`` (0.1 %)
+evaluated lam of [L(lam) - lam T] >= 0; the search stops when it is below ``gap_tol`` (0.005 %,
+:data:`~aalrt.driving.search.GAP_TOL`)
 of the larger of |J| and the kinetic energy at the top speed. Arriving early is feasible
 (the train waits), so a path under T is a valid answer at T, and the bound covers the rest.
 ``time_penalty=mu`` minimises J + mu T directly (one point of the front per mu).

@@ -111,11 +111,23 @@ def minimum_running_time(vehicle: Vehicle, segment: Segment, ds: float = 1.0,
     return g.totals(path)[0]
 
 
+GAP_TOL = 5e-5
+"""Default ``gap_tol`` of :func:`optimal_run` and :func:`optimal_runs`: the time search stops
+once its duality-gap bound is below this fraction of the larger of |net energy| and the
+kinetic energy at the top speed. The former 1e-3 let bounds of 10-15 kJ stand, most of issue
+18's 0.1 % accuracy budget: on the level run at 0.5 m / 0.025 m/s, receptivity 0, a bound of
+10.6 kJ and a path 4.4 kJ dearer than the 1 m one (now 1.2 kJ, 11.66968 MJ, 4.5 kJ cheaper);
+on the 2.767 degree climb at 1 m a bound of 14.9 kJ and 35.12960 MJ (now 1.0 kJ, 35.12122
+MJ; the converged NLP 35.1206 MJ). On the 44 AALRT runs at 2 m (1.05 x CBR's time) the batch
+takes 250 passes against 152, in about the same time, and costs 73 kJ less in all (some
+runs' bounds cannot close: the target lies on a facet of the front). [-]"""
+
+
 def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None = None,
                 receptivity: float = 1.0, *, time_penalty: float | None = None,
                 ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                 regen_model: str | None = None, time_tol_s: float = 0.02,
-                gap_tol: float = 1e-3, lam_guess: float = 3e5,
+                gap_tol: float = GAP_TOL, lam_guess: float = 3e5,
                 max_passes: int = 30, v_start: float = 0.0,
                 v_end: float = 0.0, band: bool = True) -> DrivingResult:
     """Energy-optimal driving of one run (exact DP over position; module docstring).
@@ -193,7 +205,7 @@ def optimal_run(vehicle: Vehicle, segment: Segment, running_time_s: float | None
 def optimal_runs(vehicle: Vehicle, segment: Segment, running_times_s, receptivity: float = 1.0,
                  *, ds: float = 1.0, dv: float = 0.05, max_span: int = 48,
                  regen_model: str | None = None, time_tol_s: float = 0.02,
-                 gap_tol: float = 1e-3, lam_guess: float = 3e5,
+                 gap_tol: float = GAP_TOL, lam_guess: float = 3e5,
                  max_passes: int = 30, at_least_minimum: bool = False,
                  v_start: float = 0.0, v_end: float = 0.0,
                  band: bool = True) -> list[DrivingResult]:

@@ -155,11 +155,12 @@ def _cld():
     pytest.param((_cld, 1600), id="climb-level-descent"),
     pytest.param(("Meskel square-1", "Legehar", 95.0), id="climb", marks=pytest.mark.xfail(
         strict=True, reason="measured: on the 2.767 deg climb (constant model, receptivity "
-        "1) the DP's re-costed net energy rises as the grid is refined from 4 m / 0.2 m/s to "
-        "1 m / 0.05 m/s (35.1335, 35.1455, 35.1478 MJ on the 0.01 m/s costing lattice, "
-        "2026-12-20; 35.1413, 35.1449, 35.1461 MJ on the 0.05 m/s one), then falls at 0.5 m "
-        "/ 0.025 m/s (35.1355 MJ); the converged NLP is 35.1206 MJ. Issue 18 part 4 asks for "
-        "a monotone decrease: not met here")),
+        "1) the DP's re-costed net energy at 4 / 2 / 1 / 0.5 m is 35.12292, 35.12122, "
+        "35.12122, 35.12158 MJ (2026-12-20, with the time search's gap_tol 5e-5; 35.1335, "
+        "35.1455, 35.1478, 35.1355 MJ with 1e-3, whose bounds of up to 15 kJ dominated): "
+        "equal from 2 m to 1 m and 0.36 kJ (0.001 % of the traction energy) up at 0.5 m, "
+        "all within 0.007 % of the converged NLP (35.1205 MJ). Issue 18 part 4 asks for a "
+        "monotone decrease: not met here, at the NLP reference's own resolution")),
 ])
 def test_dp_error_shrinks_monotonically_as_the_grid_is_refined(case):
     """Constant model, receptivity 1: the DP's re-costed net energy at 4 m / 0.2 m/s, 2 m /

@@ -365,9 +365,10 @@ def test_collocation_nlp_agrees(line, model):
     started from its own guess and from the DP's profile, the better kept: IPOPT is a local
     method and the physical model's no-load loss makes the problem non-convex) at the DP's
     running time: net energies agree within 0.5 % of the larger of |net| and the kinetic
-    energy at line speed. Measured (2026-12-20, the DP at 1 m on the 0.01 m/s lattice with
-    long edges; the NLP's own energy, not re-costed): constant +0.14 / +0.07 / +0.13 %,
-    physical +0.40 / +0.11 / +0.34 % on the level run, the climb and the descent (physical was
+    energy at line speed. Measured (2026-12-20, the DP at 1 m with the time search's gap_tol
+    5e-5; the NLP's own energy, not re-costed): constant +0.14 / +0.00 / +0.09 %, physical
+    +0.39 / +0.00 / +0.34 % on the level run, the climb and the descent (+0.14 / +0.07 / +0.13
+    and +0.40 / +0.11 / +0.34 % with gap_tol 1e-3 on the 0.01 m/s lattice; physical was
     +0.56 / +0.10 / +0.43 % on the 0.05 m/s lattice with 48-step spans, an expected failure
     of this bound)."""
     pytest.importorskip("casadi")

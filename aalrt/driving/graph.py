@@ -109,6 +109,15 @@ def _shift_ok(x, f, m, bound):
     return float(np.max(np.abs(psi))) * 2.0 / m <= bound
 
 
+def _shift_range(tp, a, b, m):
+    """(lowest, highest) of 2 psi / m over [a, b] (psi piecewise linear: its extremes are at
+    the ends or at its tabulated points inside), each bounded by 0 (psi is 0 at a section's
+    ends). [m^2/s^2]"""
+    x = np.r_[a, b, tp.psi_x[(tp.psi_x > a) & (tp.psi_x < b)]]
+    sh = 2.0 * tp.psi(x) / m
+    return min(float(sh.min()), 0.0), max(float(sh.max()), 0.0)
+
+
 def _merge_short(bps, min_len, hard, max_len=None, force=None, m=None):
     """Section bounds with runs of pieces shorter than ``min_len`` joined into sections of at
     least ``min_len`` (never across a bound in ``hard``: the speed limits), and growing up to
@@ -373,11 +382,7 @@ class _Graph:
                 sl = slice(lo_, hi_ + 1)
                 wt = np.minimum(tp.end[sl], bps[q + 1]) - np.maximum(tp.start[sl], bps[q])
                 g_ = tp.gradient[sl][int(np.argmax(np.abs(tp.gradient[sl])))]
-                x_ = np.r_[bps[q], bps[q + 1], tp.psi_x[(tp.psi_x > bps[q])
-                                                        & (tp.psi_x < bps[q + 1])]]
-                sh_ = 2.0 * tp.psi(x_) / m
-                shift = (round(min(float(sh_.min()), 0.0), 9),
-                         round(max(float(sh_.max()), 0.0), 9))
+                shift = tuple(round(x, 9) for x in _shift_range(tp, bps[q], bps[q + 1], m))
                 tkey = (round(float(tp.section_force[q]), 6), round(float(g_), 9),
                         float(np.average(tp.tunnel[sl], weights=wt)), None, None, shift)
             elif self.merged[q]:  # a run of short pieces: the costing lattice of its mix
@@ -395,11 +400,8 @@ class _Graph:
                 tkey = (round(float(tp.force[p0]), 6), round(float(tp.gradient[p0]), 9),
                         float(tp.tunnel[p0]))
                 if tp.bent and tp.deviation[p0] > 0:  # a clothoid: its limits as above
-                    x_ = np.r_[bps[q], bps[q + 1], tp.psi_x[(tp.psi_x > bps[q])
-                                                            & (tp.psi_x < bps[q + 1])]]
-                    sh_ = 2.0 * tp.psi(x_) / m
-                    shift = (round(min(float(sh_.min()), 0.0), 9),
-                             round(max(float(sh_.max()), 0.0), 9))
+                    shift = tuple(round(x, 9)
+                                  for x in _shift_range(tp, bps[q], bps[q + 1], m))
                     tkey = tkey + (None, None, shift)
             # inside a clothoid the true acceleration is the lattice's minus dF / M_ef: the
             # rate limits tightened by the piece's largest deviation |dF| (track.py)
@@ -448,10 +450,7 @@ class _Graph:
         sh_lo, sh_hi = np.zeros(len(n_cells)), np.zeros(len(n_cells))
         for q in range(len(n_cells)):
             a_, b_ = float(bps[q]), float(bps[q + 1])
-            inside = (tp.psi_x > a_) & (tp.psi_x < b_)
-            x = np.r_[a_, b_, tp.psi_x[inside]]
-            sh = 2.0 * tp.psi(x) / m
-            sh_lo[q], sh_hi[q] = min(float(sh.min()), 0.0), max(float(sh.max()), 0.0)
+            sh_lo[q], sh_hi[q] = _shift_range(tp, a_, b_, m)
         sec = self.section
         lo = np.zeros(N + 1)
         hi = np.zeros(N + 1)

@@ -370,6 +370,7 @@ class _Graph:
         # ---- cost tables: one per distinct section (its step, track and none crossing it)
         sel = np.flatnonzero(valid)
         keys, self.tables, self.table_track = {}, [], []
+        self.stacked = []  # per table: (cost, time), each (realisation, J, E)
         lattices, geom = {}, None
         ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
         jb = np.clip(np.arange(J)[:, None] + D, 0, J - 1).ravel()[sel]
@@ -425,12 +426,13 @@ class _Graph:
                 if geom is None:  # (the compiled tables make their sub-steps themselves)
                     geom = {} if lat.compiled else lat.geometry(ja * lat.mv, jb * lat.mv)
                 parts = lat.tables(ja, jb, d, geom=geom)
-                table = []
-                for c_, t_ in parts:
-                    cf, tf_full = np.full(J * E, np.inf), np.full(J * E, np.inf)
-                    cf[sel], tf_full[sel] = c_, t_
-                    table.append((cf.reshape(J, E), tf_full.reshape(J, E)))
-                self.tables.append(table)
+                # the realisations' tables stacked (M, J, E), and per realisation views
+                cf, tf_full = (np.full((len(parts), J * E), np.inf) for _ in range(2))
+                for m_, (c_, t_) in enumerate(parts):
+                    cf[m_, sel], tf_full[m_, sel] = c_, t_
+                cf, tf_full = cf.reshape(-1, J, E), tf_full.reshape(-1, J, E)
+                self.stacked.append((cf, tf_full))
+                self.tables.append([(cf[m_], tf_full[m_]) for m_ in range(len(parts))])
             sec_row[q] = keys[key]
         self.row_of_stage = sec_row[self.section]
         # edges that would leave their section (near its end): masked in every pass
@@ -475,23 +477,29 @@ class _Graph:
         lo, hi = window
         V = np.full((N + 1 + self.kmax) * J, np.inf)
         V[N * J + self.j_end] = 0.0
-        W, fast = [], []
-        for table in self.tables:  # the best realisation of each edge at this multiplier
-            ws = np.stack([w_energy * c + lam * t if lam else w_energy * c for c, t in table])
-            f = np.argmin(ws, axis=0)
-            W.append(np.take_along_axis(ws, f[None], 0)[0])
-            fast.append(f)
         choice = np.zeros((N, J), dtype=np.int32)
         rows = self.row_of_stage
         ok = self.node_ok
         masked = ~ok.all(axis=1)
         if _dp_kernel.enabled():  # the same pass compiled (aalrt.driving.kernel), bit for bit
-            Wst = np.ascontiguousarray(np.stack(W))
+            R = len(self.stacked)
+            Wst, fst = np.empty((R, J, self.E)), np.empty((R, J, self.E), dtype=np.int64)
+            Tst = np.empty((R, J, self.E)) if keep else np.empty((R, 1, 1))
+            for r_, (Cs, Ts) in enumerate(self.stacked):  # each edge's best realisation
+                _dp_kernel.best_mode(Cs, Ts, float(lam), float(w_energy), keep, Wst[r_],
+                                     fst[r_], Tst[r_])
             if getattr(self, "offset32", None) is None:  # narrower copies: less memory
                 self.offset32, self.K32 = self.offset.astype(np.int32), self.K.astype(np.int32)
             _dp_kernel.backward(V, Wst, self.offset32, self.counts, self.K32, rows,
                                 self.remaining, self.kmax, ok, masked, N, J, choice, lo, hi)
-            return self._finish(V, choice, fast, keep, lam, Wst, window)
+            return self._finish(V, choice, list(fst), keep, lam, Wst, window,
+                                Tst if keep else None)
+        W, fast = [], []
+        for Cs, Ts in self.stacked:  # the best realisation of each edge at this multiplier
+            ws = w_energy * Cs + lam * Ts if lam else w_energy * Cs
+            f = np.argmin(ws, axis=0)
+            W.append(np.take_along_axis(ws, f[None], 0)[0])
+            fast.append(f)
         blocks = []  # (a, b, offsets, cost tables) per block of speed levels
         for (a, b), w in zip(self.blocks, self.widths, strict=True):
             blocks.append((a, b, np.ascontiguousarray(self.offset[a:b, :w]),
@@ -529,9 +537,10 @@ class _Graph:
                                  np.full(self.N + 1, self.J - 1, dtype=np.int64))
         return self._full_window
 
-    def _finish(self, V, choice, fast, keep, lam, Wst, window):
+    def _finish(self, V, choice, fast, keep, lam, Wst, window, Tst=None):
         """:meth:`solve` after the backward pass: the policy's time-to-go (``keep``, in the
-        pass's window) and the path from the start node."""
+        pass's window; ``Tst``: the best realisations' times, where made already) and the
+        path from the start node."""
         N, J, rows = self.N, self.J, self.row_of_stage
         lo, hi = window
         obj = V[self.j_start]
@@ -541,12 +550,13 @@ class _Graph:
                 f"ds={self.ds:.3g} m, dv={self.dv:.3g} m/s: the grid is too coarse to "
                 f"represent the run (or the vehicle cannot drive it)")
         if keep:
-            tt = [np.take_along_axis(np.stack([t for _c, t in table]), f[None], 0)[0]
-                  for table, f in zip(self.tables, fast, strict=True)]
+            if Tst is None:
+                Tst = np.stack([np.take_along_axis(Ts, f[None], 0)[0]
+                                for (_Cs, Ts), f in zip(self.stacked, fast, strict=True)])
+            tt = Tst
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
             tpol[N * J + self.j_end] = 0.0
-            Tst = np.stack(tt)
             if _dp_kernel.enabled():
                 _dp_kernel.time_to_go(tpol, Tst, self.K, self.D, rows, choice, N, J, lo, hi)
             else:

@@ -3,10 +3,13 @@
 The backward pass of :meth:`aalrt.driving.graph._Graph.solve` (and its policy's time-to-go) visits
 every edge of every node: in numpy that is a few array operations per distance stage, whose
 per-call overhead and temporaries dominate on long runs. Where numba is installed (the
-``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here. They do the
-same arithmetic in the same order -- one addition per edge, the first minimum on ties, as
-``numpy.argmin`` -- so the compiled and the numpy pass return the same value function and
-policy bit for bit (``tests/driving/test_dp_kernel.py`` checks it where numba is present).
+``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here, with each
+pass's choice of every edge's best realisation (:func:`_best_mode`) and the
+constant-acceleration cost tables (:func:`_mode0_table`, split over :data:`THREADS` threads).
+They do the same arithmetic in the same order -- one addition per edge, the first minimum on
+ties, as ``numpy.argmin`` -- so the compiled and the numpy pass return the same value function
+and policy bit for bit (``tests/driving/test_dp_kernel.py`` checks it where numba is
+present).
 
 The compiled path is used when numba imports and the environment variable ``AALRT_NUMBA`` is
 not ``"0"`` (``AALRT_NUMBA=0`` forces the pure-numpy path, which stays the tested default
@@ -41,6 +44,7 @@ def _load():
         g["_pairwise"] = numba.njit(cache=True)(_pairwise_py)
         g["_segment_sum"] = numba.njit(cache=True)(_segment_sum_py)
         _JIT.update(backward=numba.njit(cache=True, nogil=True)(_backward),
+                    best_mode=numba.njit(cache=True, nogil=True)(_best_mode),
                     time_to_go=numba.njit(cache=True, nogil=True)(_time_to_go),
                     mode0_table=numba.njit(cache=True, nogil=True)(_mode0_table))
     return None if "failed" in _JIT else _JIT
@@ -57,14 +61,63 @@ def backward(*args):
     return _load()["backward"](*args)
 
 
+def best_mode(*args):
+    """:func:`_best_mode`, compiled."""
+    return _load()["best_mode"](*args)
+
+
 def time_to_go(*args):
     """:func:`_time_to_go`, compiled."""
     return _load()["time_to_go"](*args)
 
 
+THREADS = max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else (os.cpu_count() or 1), 4))
+"""Threads over which :func:`mode0_table` splits a large table (the kernel releases the GIL:
+``nogil``); the cores this process may use, at most 4. ``AALRT_THREADS`` overrides it (1: one
+thread). [-]"""
+
+SPLIT_MIN = 20_000
+"""Fewest sub-steps per thread for which :func:`mode0_table` splits a table (below it the
+threads' start-up costs more than they save). [-]"""
+
+_POOL = {}  # the thread pool of mode0_table, made on first use
+
+
+def _threads() -> int:
+    try:
+        return max(1, int(os.environ.get("AALRT_THREADS", THREADS)))
+    except ValueError:
+        raise ValueError(f"AALRT_THREADS must be an integer >= 1, got "
+                         f"{os.environ['AALRT_THREADS']!r}") from None
+
+
 def mode0_table(*args):
-    """:func:`_mode0_table`, compiled."""
-    return _load()["mode0_table"](*args)
+    """:func:`_mode0_table`, compiled, its edges split over threads (:func:`_split_edges`)."""
+    return _split_edges(_load()["mode0_table"], *args)
+
+
+def _split_edges(fn, pa, pb, lo, i_lo, n_sub, B, w, L, a_e, *rest):
+    """``fn`` (:func:`_mode0_table`) with its edges split over :data:`THREADS` threads in
+    chunks of about equal numbers of sub-steps, each chunk writing its part of the outputs
+    (every edge is costed on its own: the tables are the same bit for bit however they are
+    split)."""
+    cost_out, t_out = rest[-2], rest[-1]
+    k = min(_threads(), int(n_sub.sum()) // SPLIT_MIN) if n_sub.size else 1
+    if k <= 1:
+        return fn(pa, pb, lo, i_lo, n_sub, B, w, L, a_e, *rest)
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = _POOL.get(k)
+    if pool is None:
+        pool = _POOL[k] = ThreadPoolExecutor(max_workers=k, thread_name_prefix="aalrt-dp")
+    cum = np.cumsum(n_sub)
+    cuts = np.r_[0, np.searchsorted(cum, cum[-1] * np.arange(1, k) / k), pa.size]
+    jobs = [pool.submit(fn, *(x[a:b] for x in (pa, pb, lo, i_lo, n_sub)), B, w,
+                        *(x[a:b] for x in (L, a_e)), *rest[:-2], cost_out[a:b], t_out[a:b])
+            for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+    for job in jobs:
+        job.result()
 
 
 def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, choice,
@@ -111,6 +164,33 @@ def _backward(V, W, offset, counts, K, rows, rem, kmax, node_ok, masked, N, J, c
             for j in range(J):
                 if not node_ok[i, j]:
                     V[base + j] = inf
+
+
+def _best_mode(C, T, lam, w_energy, keep, W_out, f_out, T_out):
+    """Each edge's best realisation at the multiplier lam: over the realisations m of the
+    cost and time tables C[m, j, e], T[m, j, e], the first minimum of w_energy C + lam T
+    (w_energy C where lam is 0), as ``numpy.argmin`` over m; fills W_out (the minimum), f_out
+    (its m) and, with ``keep``, T_out (its time)."""
+    M, J, E = C.shape
+    for j in range(J):
+        for e in range(E):
+            if lam != 0.0:
+                best = w_energy * C[0, j, e] + lam * T[0, j, e]
+            else:
+                best = w_energy * C[0, j, e]
+            arg = 0
+            for m in range(1, M):
+                if lam != 0.0:
+                    x = w_energy * C[m, j, e] + lam * T[m, j, e]
+                else:
+                    x = w_energy * C[m, j, e]
+                if x < best:
+                    best = x
+                    arg = m
+            W_out[j, e] = best
+            f_out[j, e] = arg
+            if keep:
+                T_out[j, e] = T[arg, j, e]
 
 
 def _time_to_go(tpol, T, K, D, rows, choice, N, J, lo, hi):
@@ -201,8 +281,10 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
         down = p_b < p_a
         va, vb = w[p_a], w[p_b]
         den = vb * vb - va * va
-        ok = True
-        for q in range(n):
+        # an infeasible edge costs inf whatever its sub-steps: the deceleration checked
+        # first, and the sub-steps left at the first infeasible one
+        ok = -a <= decel_limit + tol
+        for q in range(n if ok else 0):
             b0 = e_lo if q == 0 else B[min(i_lo[e] + q - 1, n_b - 1)]
             b1 = e_hi if q == n - 1 else B[min(i_lo[e] + q, n_b - 1)]
             if down:
@@ -250,8 +332,9 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
             used = aux + receptivity * (p_el - aux)
             cbuf[q] = trac * dd / eta_t - (used * dt if fin else 0.0)
             tbuf[q] = dt
-            ok = ok and okq
-        ok = ok and (-a <= decel_limit + tol)
+            if not okq:
+                ok = False
+                break
         if ok:
             cost_out[e] = _segment_sum(cbuf, 0, n)
             t_out[e] = _segment_sum(tbuf, 0, n)

@@ -124,14 +124,19 @@ def _same_tables(g0, g1):
 def test_kernels_as_python_match_numpy(monkeypatch, model):
     """The kernels' logic, run as plain Python (no numba needed) on a coarse grid of the
     level run (physical and constant regeneration) and of a sampled hill (merged sections,
-    a friction-brake limit): the same tables, value function, policy and time-to-go as the
-    numpy path."""
+    a friction-brake limit), the tables split over three threads: the same tables, value
+    function, policy and time-to-go as the numpy path."""
     monkeypatch.setattr(_dp_kernel, "AVAILABLE", True)
     monkeypatch.setattr(_dp_kernel, "enabled",
                         lambda: os.environ.get("AALRT_NUMBA", "1") != "0")
     monkeypatch.setattr(_dp_kernel, "backward", _dp_kernel._backward)
     monkeypatch.setattr(_dp_kernel, "time_to_go", _dp_kernel._time_to_go)
-    monkeypatch.setattr(_dp_kernel, "mode0_table", _dp_kernel._mode0_table)
+    monkeypatch.setattr(_dp_kernel, "best_mode", _dp_kernel._best_mode)
+    # the tables split over 3 threads, as the compiled ones are on large grids
+    monkeypatch.setattr(_dp_kernel, "mode0_table", lambda *a: _dp_kernel._split_edges(
+        _dp_kernel._mode0_table, *a))
+    monkeypatch.setattr(_dp_kernel, "SPLIT_MIN", 1)
+    monkeypatch.setenv("AALRT_THREADS", "3")
     if model == "hill":
         veh, seg, grid = _tto_train(), _hill(), (20.0, 1.0)
     else:

@@ -45,10 +45,11 @@ under the ``"constant"`` and ``"physical"`` models at receptivity 1 and 0.
 
 Usage: ``.venv/bin/python benchmarks/accuracy.py [--quick] [--cases level,climb,...]
 [--models physical,constant] [--receptivities 1,0] [--max-intervals N] [--nlp-budget S]
-[--out NAME]`` (``--quick``: the two coarsest DP grids only; ``--out``: another file name in
-``results/``, e.g. for a partial run). The CSV is rewritten after every case, so an interrupted run
-keeps what it measured. Times are wall-clock on a shared machine (``load``: the 1-minute
-load average when the case started).
+[--out NAME] [--grids DS,DV;DS,DV...]`` (``--quick``: the two coarsest DP grids only;
+``--out``: another file name in ``results/``, e.g. for a partial run; ``--grids``: these DP
+grids instead of each case's own, e.g. ``"0.5,0.025;0.25,0.0125"`` for a finer one). The
+CSV is rewritten after every case, so an interrupted run keeps what it measured. Times are
+wall-clock on a shared machine (``load``: the 1-minute load average when the case started).
 """
 
 from __future__ import annotations
@@ -187,12 +188,12 @@ def _nlp_converge(veh, seg, T, r, dp, n0, tol, max_n, oracle, budget):
     return rows
 
 
-def run_case(name, model, r, quick, tol, max_n, oracle, budget):
+def run_case(name, model, r, quick, tol, max_n, oracle, budget, grids_override=None):
     from aalrt.driving import optimal_run
 
     build, grids, n0 = CASES[name]
     veh, seg, T = build(model)
-    grids = grids[:2] if quick else grids
+    grids = grids_override or (grids[:2] if quick else grids)
     dps = []
     for ds, dv in grids:
         t0 = time.perf_counter()
@@ -233,7 +234,7 @@ def run_case(name, model, r, quick, tol, max_n, oracle, budget):
 
 
 def main(cases, models, receptivities, quick=False, tol=0.01, max_n=12800, budget=600.0,
-         out="bench_accuracy.csv"):
+         out="bench_accuracy.csv", grids=None):
     RESULTS.mkdir(exist_ok=True)
     oracle = _oracle()
     rows = []
@@ -245,7 +246,7 @@ def main(cases, models, receptivities, quick=False, tol=0.01, max_n=12800, budge
         for model in models:
             for r in receptivities:
                 print(f"{name} {model} r={r:g}", flush=True)
-                rows += run_case(name, model, r, quick, tol, max_n, oracle, budget)
+                rows += run_case(name, model, r, quick, tol, max_n, oracle, budget, grids)
                 pd.DataFrame(rows).to_csv(RESULTS / out, index=False)
     df = pd.DataFrame(rows)
     df.to_csv(RESULTS / out, index=False)
@@ -268,10 +269,20 @@ if __name__ == "__main__":
     ap.add_argument("--nlp-budget", type=float, default=600.0,
                     help="no further doubling once the NLP took this long [s]")
     ap.add_argument("--out", default="bench_accuracy.csv", help="file name in results/")
+    ap.add_argument("--grids", default=None,
+                    help="DP grids 'ds,dv;ds,dv;...' [m, m/s] instead of each case's own")
     a = ap.parse_args()
+    try:
+        grids = ([tuple(float(x) for x in g.split(",")) for g in a.grids.split(";")]
+                 if a.grids else None)
+        if grids and any(len(g) != 2 or not (g[0] > 0 and g[1] > 0) for g in grids):
+            raise ValueError
+    except ValueError:
+        raise SystemExit(f"--grids: {a.grids!r} is not 'ds,dv;ds,dv;...' with ds, dv > 0 "
+                         f"[m, m/s]") from None
     bad = [c for c in a.cases.split(",") if c not in CASES]
     if bad:
         raise SystemExit(f"--cases: unknown {bad}; allowed: {', '.join(CASES)}")
     main(a.cases.split(","), a.models.split(","),
          [float(x) for x in a.receptivities.split(",")], a.quick, a.nlp_tol, a.max_intervals,
-         a.nlp_budget, a.out)
+         a.nlp_budget, a.out, grids)

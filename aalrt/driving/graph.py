@@ -51,6 +51,33 @@ span of the coast on each of the run's chief track forces: as many slowing as ga
 coasts up a climb (on Market -> Ridge's 40 permil, 2 m per speed step, changes of at most 6
 steps left each coasting edge about 1 m off the coast, made up by ~1 kN of traction). [-]"""
 
+COAST_DV = 2.0
+"""On grids finer than 0.05 m/s the natural-coast edges (b) also change the speed by more
+than :data:`COAST_STEPS`' 40 steps, up to this many m/s (about 25 % apart), so that a long
+coast takes as few edges on a fine grid as on the 0.05 m/s one: each edge is off the coast
+by up to a distance step, and where the number of edges grew as 1 / dv while each edge's
+mismatch shrank only as ds, the error did not shrink with the grid (the descent of Table
+A.1 at receptivity 1 was dearer at 0.25 m / 0.0125 m/s than at 0.5 m / 0.025 m/s). [m/s]"""
+
+LONG_REACH_M = 192.0
+"""The coasting (b) and limit-curve (c) edges reach at least this far [m] whatever the step:
+:data:`LONG_SPAN` x ``max_span`` steps, or more on grids finer than 1 m (the same reason as
+:data:`COAST_DV`: a long coast or braking arc as few edges on a fine grid as at 1 m). [m]"""
+
+
+def _coast_steps(dv):
+    """:data:`COAST_STEPS`, and on grids finer than 0.05 m/s the larger changes up to
+    :data:`COAST_DV` (25 % apart), both signs. [speed steps]"""
+    top = int(round(COAST_DV / dv))
+    more, x = [], 40.0
+    while x * 1.25 < top:
+        x *= 1.25
+        more.append(int(round(x)))
+    if top > 40:
+        more.append(top)
+    return COAST_STEPS + tuple(more) + tuple(-d for d in more)
+
+
 TF_CURVES = 5
 """The track forces of the run's sections that cover the most distance, at most this many, get
 edges following their own coast, full-traction and braking curves (besides the lowest and
@@ -258,7 +285,7 @@ class _Graph:
         tf_set = sorted(set(tf_set) | set(tf_curve))
         jj = np.arange(J)
         extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
-        long_span = LONG_SPAN * max_span
+        long_span = max(LONG_SPAN * max_span, int(math.ceil(LONG_REACH_M / ds - 1e-9)))
 
         def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
             k = np.ceil(dist / self.ds - 1e-9)
@@ -267,7 +294,7 @@ class _Graph:
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
         # speed steps per span where the coast is fast, on descents)
-        for d_ in COAST_STEPS:
+        for d_ in _coast_steps(dv):
             j_idx = jj[(jj + d_ >= 0) & (jj + d_ < J)]
             va_, vb_ = self.v[j_idx], self.v[j_idx + d_]
             r_b = running_resistance(0.5 * (va_ + vb_), vehicle)

@@ -147,13 +147,15 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # below in order: the old optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact
 # costing on sub-steps 7.77577 / 7.56436 / 11.97481 / 3.12155, the 0.05 m/s lattice with spans
 # of 48 steps 7.68941 / 7.48702 / 11.89609 / 3.07217; each re-costed every 0.1 m within 0.05 %.
-CONVERGENCE = {  # re-pinned 2026-12-20 under the time search's gap_tol 5e-5 (GAP_TOL; the
-    # former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 / 7.45720,
-    # 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
-    ("Ayat-2", "Ayat-1"): (7.67484, 7.66343),  # -0.10 %
-    ("Ayat-1", "Ayat-2"): (7.46508, 7.45685),  # -0.07 %
-    ("Mazoria", "Chemical Co."): (11.85416, 11.84800),  # -0.05 %
-    ("Chemical Co.", "Mazoria"): (3.03198, 3.01928),  # -0.11 %
+CONVERGENCE = {  # re-pinned 2026-12-22 at 0.5 m, where the coasts and limit curves now
+    # reach as far in m/s and metres as at 1 m (graph.COAST_DV, LONG_REACH_M; 7.66343,
+    # 7.45685, 11.84800, 3.01928 MJ before); 2026-12-20 under the time search's gap_tol 5e-5
+    # (GAP_TOL; the former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 /
+    # 7.45720, 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
+    ("Ayat-2", "Ayat-1"): (7.67484, 7.66284),  # -0.08 %
+    ("Ayat-1", "Ayat-2"): (7.46508, 7.45518),  # -0.07 %
+    ("Mazoria", "Chemical Co."): (11.85416, 11.84619),  # -0.05 %
+    ("Chemical Co.", "Mazoria"): (3.03198, 3.01682),  # -0.13 %
 }
 
 
@@ -161,7 +163,7 @@ def test_grid_convergence_pinned(line, vehicle):
     """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) lowers the net energy at a
     fixed running time by < 0.5 % of the energy the driving moves around -- the run's
     traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
-    larger (measured 0.05-0.11 % with the time search's gap_tol 5e-5, 0.01-0.11 % with 1e-3, on
+    larger (measured 0.05-0.13 % with the time search's gap_tol 5e-5, 0.01-0.11 % with 1e-3, on
     the 0.01 m/s lattice with long edges; 0.04-0.34 % on the
     0.05 m/s lattice with 48-step spans before it; 0.34-0.47 % with the exact costing on
     sub-steps before that, whose coarser curves cost more). Each path takes at most the

@@ -56,8 +56,11 @@ COAST_DV = 2.0
 than :data:`COAST_STEPS`' 40 steps, up to this many m/s (about 25 % apart), so that a long
 coast takes as few edges on a fine grid as on the 0.05 m/s one: each edge is off the coast
 by up to a distance step, and where the number of edges grew as 1 / dv while each edge's
-mismatch shrank only as ds, the error did not shrink with the grid (the descent of Table
-A.1 at receptivity 1 was dearer at 0.25 m / 0.0125 m/s than at 0.5 m / 0.025 m/s). [m/s]"""
+mismatch shrank only as ds, the error did not shrink with the grid. The descent of Table
+A.1 at receptivity 1 (70 s, constant model): -9.36151 MJ at 0.5 m / 0.025 m/s, -9.35906 MJ
+with the speed step alone halved, -9.35801 MJ at 0.25 m / 0.0125 m/s before; -9.36224,
+-9.36076 and -9.36080 MJ with this and :data:`LONG_REACH_M` (0.25 m is still dearer than
+0.5 m there: the start's holds, README "How exact"). [m/s]"""
 
 LONG_REACH_M = 192.0
 """The coasting (b) and limit-curve (c) edges reach at least this far [m] whatever the step:

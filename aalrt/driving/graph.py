@@ -399,7 +399,7 @@ class _Graph:
 
         # ---- cost tables: one per distinct section (its step, track and none crossing it)
         sel = np.flatnonzero(valid)
-        keys, self.tables, self.table_track = {}, [], []
+        keys, self.table_track = {}, []
         self.stacked = []  # per table: (cost, time), each (realisation, J, E)
         lattices, geom = {}, None
         ja = np.broadcast_to(np.arange(J)[:, None], (J, E)).ravel()[sel]
@@ -442,7 +442,7 @@ class _Graph:
                    else round(float(np.max(tp.deviation[lo_:hi_ + 1])), 6))
             key = (round(float(self.section_ds[q]), 9),) + tkey + (dev,)
             if key not in keys:
-                keys[key] = len(self.tables)
+                keys[key] = len(self.stacked)
                 if tkey + (dev,) not in lattices:
                     veh_q = vehicle if dev == 0 else dataclasses.replace(
                         vehicle, accel_limit=vehicle.accel_limit - dev / m,
@@ -456,13 +456,12 @@ class _Graph:
                 if geom is None:  # (the compiled tables make their sub-steps themselves)
                     geom = {} if lat.compiled else lat.geometry(ja * lat.mv, jb * lat.mv)
                 parts = lat.tables(ja, jb, d, geom=geom)
-                # the realisations' tables stacked (M, J, E), and per realisation views
+                # the realisations' tables stacked (M, J, E)
                 cf, tf_full = (np.full((len(parts), J * E), np.inf) for _ in range(2))
                 for m_, (c_, t_) in enumerate(parts):
                     cf[m_, sel], tf_full[m_, sel] = c_, t_
                 cf, tf_full = cf.reshape(-1, J, E), tf_full.reshape(-1, J, E)
                 self.stacked.append((cf, tf_full))
-                self.tables.append([(cf[m_], tf_full[m_]) for m_ in range(len(parts))])
             sec_row[q] = keys[key]
         self.row_of_stage = sec_row[self.section]
         # edges that would leave their section (near its end): masked in every pass
@@ -560,6 +559,12 @@ class _Graph:
         return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None,
                             window)
 
+    @property
+    def tables(self):
+        """Per table, per realisation: (cost [J], time [s]) of every edge (J, E), views of
+        :attr:`stacked`."""
+        return [list(zip(Cs, Ts, strict=True)) for Cs, Ts in self.stacked]
+
     def full_window(self):
         """Every speed level at every stage: (lo, hi) for :meth:`solve`."""
         if getattr(self, "_full_window", None) is None:
@@ -583,7 +588,6 @@ class _Graph:
             if Tst is None:
                 Tst = np.stack([np.take_along_axis(Ts, f[None], 0)[0]
                                 for (_Cs, Ts), f in zip(self.stacked, fast, strict=True)])
-            tt = Tst
             # time-to-go under the policy, stage by stage
             tpol = np.full_like(V, np.inf)
             tpol[N * J + self.j_end] = 0.0
@@ -594,7 +598,7 @@ class _Graph:
                     jj = np.arange(lo[i], hi[i] + 1)
                     e = choice[i, lo[i]:hi[i] + 1]
                     nxt = (i + self.K[jj, e]) * J + jj + self.D[jj, e]
-                    tpol[i * J + lo[i]:i * J + hi[i] + 1] = tt[rows[i]][jj, e] + tpol[nxt]
+                    tpol[i * J + lo[i]:i * J + hi[i] + 1] = Tst[rows[i]][jj, e] + tpol[nxt]
             self.kept = dict(lam=float(lam), V=V, choice=choice, fast=fast, W=Wst,
                              T=Tst, tpol=tpol)
         path, i, j = [], 0, self.j_start
@@ -717,9 +721,9 @@ class _Graph:
         t = c = 0.0
         rows = self.row_of_stage
         for (i, j, e), (*_, mode) in zip(self._edge_index(path), path, strict=True):
-            c_tab, t_tab = self.tables[rows[i]][mode]
-            c += float(c_tab[j, e])
-            t += float(t_tab[j, e])
+            c_tab, t_tab = self.stacked[rows[i]]
+            c += float(c_tab[mode, j, e])
+            t += float(t_tab[mode, j, e])
         return t, c
 
 

@@ -131,6 +131,11 @@ minimum running time (tests/driving/test_driving_exact.py) is +1.1 % over flat-o
 +2.2 % with none (the limits taken over too wide a range of speeds). [m^2/s^2]"""
 
 
+def _exact(x):
+    """A float as a key that tells every value apart (-0.0 from 0.0 too); None as it is."""
+    return None if x is None else float(x).hex()
+
+
 def _shift_ok(x, f, m, bound):
     """Whether the potential of forces ``f`` on the intervals between positions ``x`` (its
     deviation from their mean) stays within |2 psi / m| <= ``bound``."""
@@ -311,16 +316,23 @@ class _Graph:
         # deceleration limit, the electric brake's limit (the lattice's curves, _Lattice):
         # the edge of ceil(curve distance / ds) steps, so that its hold is under one step
         # (the curves' distances from the costing lattice, as the tables cost them)
-        lat_fav = _Lattice(vehicle, dv, J, g_fav, tf_min, 0.0, receptivity, dv_fine=dv_fine)
-        lat_trac = [lat_fav] + [_Lattice(vehicle, dv, J, g_, f_, 0.0, receptivity,
-                                         dv_fine=dv_fine)
+        made = {}  # the lattices of this grid by their exact arguments (each made once)
+
+        def lattice(veh_, g_, f_, tun_, tf_hi=None, tf_lo=None, shift=None):
+            key_ = (id(veh_), _exact(g_), _exact(f_), _exact(tun_), _exact(tf_hi),
+                    _exact(tf_lo), None if shift is None else tuple(map(_exact, shift)))
+            if key_ not in made:
+                made[key_] = _Lattice(veh_, dv, J, g_, f_, tun_, receptivity, tf_hi, tf_lo,
+                                      dv_fine=dv_fine, shift=shift)
+            return made[key_]
+
+        lat_fav = lattice(vehicle, g_fav, tf_min, 0.0)
+        lat_trac = [lat_fav] + [lattice(vehicle, g_, f_, 0.0)
                                 for f_, g_ in tf_curve.items() if f_ != tf_min]
-        lat_brk = {tf_: _Lattice(vehicle, dv, J, g_brk, tf_, 0.0, receptivity, dv_fine=dv_fine)
-                   for tf_ in {tf_min, tf_max}}
+        lat_brk = {tf_: lattice(vehicle, g_brk, tf_, 0.0) for tf_ in {tf_min, tf_max}}
         for f_, g_ in tf_curve.items():  # the braking curves on the commonest tracks too
             if f_ not in lat_brk:
-                lat_brk[f_] = _Lattice(vehicle, dv, J, g_, f_, 0.0, receptivity,
-                                       dv_fine=dv_fine)
+                lat_brk[f_] = lattice(vehicle, g_, f_, 0.0)
         mv = lat_fav.mv
 
         def curve_dist(cv, p_a, p_b, bad="B"):  # inf where the curve cannot make the change
@@ -447,9 +459,8 @@ class _Graph:
                     veh_q = vehicle if dev == 0 else dataclasses.replace(
                         vehicle, accel_limit=vehicle.accel_limit - dev / m,
                         decel_limit=vehicle.decel_limit - dev / m)
-                    lattices[tkey + (dev,)] = _Lattice(veh_q, dv, J, tkey[1], tkey[0], tkey[2],
-                                                       receptivity, *tkey[3:5],
-                                                       dv_fine=dv_fine, shift=shift)
+                    lattices[tkey + (dev,)] = lattice(veh_q, tkey[1], tkey[0], tkey[2],
+                                                      *tkey[3:5], shift=shift)
                 lat = lattices[tkey + (dev,)]
                 self.table_track.append((lat, float(self.section_ds[q])))
                 d = (K * self.section_ds[q]).ravel()[sel]
@@ -464,11 +475,7 @@ class _Graph:
                 self.stacked.append((cf, tf_full))
             sec_row[q] = keys[key]
         self.row_of_stage = sec_row[self.section]
-        # edges that would leave their section (near its end): masked in every pass
-        self.cut = {}  # remaining cells r < kmax -> per block, K > r
-        for r_ in np.unique(self.remaining[self.remaining < self.kmax]).tolist():
-            self.cut[r_] = [np.ascontiguousarray(K[a_:b_, :w] > r_)
-                            for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
+        self._cut = None  # (made on first use: cut)
         self.kept = None  # the tables of a pass solved with keep=True (deviations)
 
     def _bend_nodes(self, bps, n_cells, lim):
@@ -558,6 +565,18 @@ class _Graph:
                 V[base:base + J][~ok[i]] = np.inf
         return self._finish(V, choice, fast, keep, lam, np.stack(W) if keep else None,
                             window)
+
+    @property
+    def cut(self):
+        """The numpy pass's masks of the edges that would leave their section (near its
+        end), masked in every pass: remaining cells r < kmax -> per block, K > r (the
+        compiled pass compares K with the remaining cells itself)."""
+        if self._cut is None:
+            self._cut = {r_: [np.ascontiguousarray(self.K[a_:b_, :w] > r_)
+                              for (a_, b_), w in zip(self.blocks, self.widths, strict=True)]
+                         for r_ in np.unique(self.remaining[self.remaining
+                                                            < self.kmax]).tolist()}
+        return self._cut
 
     @property
     def tables(self):
@@ -689,20 +708,19 @@ class _Graph:
                 pre[n] = {key: float(v[q]) for key, v in e.items() if key != "ok"}
         for n, (i, j, k, d, mode) in enumerate(path):
             lat, ds_sec = self.table_track[self.row_of_stage[i]]
-            rows = lat.rows(j, j + d, k * ds_sec, mode, pre=pre.get(n))
+            blocks = lat.rows(j, j + d, k * ds_sec, mode, pre=pre.get(n))
             s0 = float(self.s[i])
-            elen += [k * ds_sec] * len(rows)
-            for n, (a, b, u, x, e) in enumerate(rows):
+            for a, b, u, x, e in blocks:
                 sa.append(s0 + a)
-                sb.append(float(self.s[i + k]) if n == len(rows) - 1 else s0 + b)
+                sb.append(s0 + b)
                 va.append(u)
                 vb.append(x)
                 parts.append(e)
-                approx.append(lat.approx)
-        sa, sb, va, vb = (np.asarray(x, dtype=float) for x in (sa, sb, va, vb))
-        e = {key: np.array([p[key] for p in parts], dtype=float) for key in parts[0]}
-        approx = np.asarray(approx, dtype=bool)
-        elen = np.asarray(elen, dtype=float)
+                approx.append(np.full(a.size, lat.approx))
+                elen.append(np.full(a.size, k * ds_sec))
+            sb[-1][-1] = float(self.s[i + k])  # the edge's last row ends on its node exactly
+        sa, sb, va, vb, approx, elen = map(np.concatenate, (sa, sb, va, vb, approx, elen))
+        e = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
         if self.track.bent:  # rows through clothoids: in true speeds, costed as they are
             sa, sb, va, vb, e, approx, elen = _unbend(self.vehicle, self.segment, self.track,
                                                       sa, sb, va, vb, e, approx, elen,
@@ -1260,13 +1278,19 @@ class _Lattice:
 
     # ---------------------------------------------------------- a path's rows
     def rows(self, ja, jb, L, mode, pre=None):
-        """The motion of one edge as rows (s_start, s_end relative to the edge, v_start,
-        v_end, energies dict), each with v^2 linear in s, in order along the edge; ``pre``:
-        the energies of a constant-acceleration edge, costed already (:meth:`mode0`)."""
+        """The motion of one edge as rows, each with v^2 linear in s, in order along the
+        edge, in blocks of rows: (s_start, s_end relative to the edge, v_start, v_end,
+        energies dict), each an array over the block's rows; ``pre``: the energies of a
+        constant-acceleration edge, costed already (:meth:`mode0`)."""
         pa, pb = int(ja) * self.mv, int(jb) * self.mv
         L = float(L)
         w = self.w
         rows = []
+
+        def one(a, b, u, x, e):  # a block of one row
+            rows.append((np.array([a], dtype=float), np.array([b], dtype=float),
+                         np.array([u], dtype=float), np.array([x], dtype=float),
+                         {k: np.array([v], dtype=float) for k, v in e.items()}))
 
         def hold(p, a, b):
             if b - a > 1e-9 * L:
@@ -1275,7 +1299,7 @@ class _Lattice:
                 e["dt"] = h["dt"] * (b - a)
                 for k in ("force", "electric_force", "friction_force"):
                     e[k] = h[k]
-                rows.append((a, b, w[p], w[p], e))
+                one(a, b, w[p], w[p], e)
 
         keys = _ENERGY_KEYS + ("force", "electric_force", "friction_force")
 
@@ -1297,16 +1321,14 @@ class _Lattice:
             sums = {k: np.add.reduceat(cols[k], first) for k in _ENERGY_KEYS}
             for k in ("force", "electric_force", "friction_force"):
                 sums[k] = np.add.reduceat(cols[k] * ds_, first) / (ends - starts)
-            for q in range(first.size):
-                rows.append((a0 + starts[q], a0 + ends[q], float(us[first[q]]),
-                             float(ws[last[q]]), {k: float(sums[k][q]) for k in keys}))
+            rows.append((a0 + starts, a0 + ends, us[first], ws[last], sums))
             return a0 + float(ends[-1])
 
         if mode == 0 or pa == pb:
             if pre is None:
                 e = self.mode0(np.array([pa]), np.array([pb]), np.array([L]), full=True)
                 pre = {k: float(v[0]) for k, v in e.items() if k != "ok"}
-            rows.append((0.0, L, w[pa], w[pb], pre))
+            one(0.0, L, w[pa], w[pb], pre)
         elif mode == 1 and pb > pa:
             end = curve(self.trac, range(pa, pb), 0.0)
             hold(pb, end, L)
@@ -1324,8 +1346,7 @@ class _Lattice:
             end = curve(cv, range(pa, pb), 0.0)
             hold(pb, end, L)
         # close the last row on the edge's end exactly
-        a, _b, u, x, e = rows[-1]
-        rows[-1] = (a, L, u, x, e)
+        rows[-1][1][-1] = L
         return rows
 
 

@@ -68,6 +68,13 @@ LONG_REACH_M = 192.0
 :data:`COAST_DV`: a long coast or braking arc as few edges on a fine grid as at 1 m). [m]"""
 
 
+def _fine(dv):
+    """Whether a speed step ``dv`` [m/s] makes a fine grid, finer than 0.05 m/s: more than
+    :data:`COAST_STEPS`' 40 steps in :data:`COAST_DV`. Such grids get the longer coasts of
+    :func:`_coast_steps` and the traction edges of :data:`TRACTION_REACH`."""
+    return int(round(COAST_DV / dv)) > 40
+
+
 def _coast_steps(dv):
     """:data:`COAST_STEPS`, and on grids finer than 0.05 m/s the larger changes up to
     :data:`COAST_DV` (25 % apart), both signs. [speed steps]"""
@@ -76,9 +83,27 @@ def _coast_steps(dv):
     while x * 1.25 < top:
         x *= 1.25
         more.append(int(round(x)))
-    if top > 40:
+    if _fine(dv):
         more.append(top)
     return COAST_STEPS + tuple(more) + tuple(-d for d in more)
+
+
+TRACTION_REACH = True
+"""On fine grids (:func:`_fine`: finer than 0.05 m/s), from every speed level and for every
+span k of a geometric set (:func:`_spans` up to the coasts' reach), the full-traction edge
+to the highest grid speed the traction curve reaches within k distance steps: the edge's
+hold of its remainder is then under one speed step's distance (the (c) edges, over a
+geometric set of speed changes, can leave most of a distance step to hold). Where the
+track does not let the train hold freely the hold costs: on Table A.1's 48 permil descent
+a hold takes 27 kN of braking, lost at receptivity 0. There (70 s, constant model, the
+re-costed net energy against the converged NLP, % of its traction energy) the error at
+0.5 m / 0.025 m/s and 0.25 m / 0.0125 m/s was +0.13 / +0.21 % at receptivity 1 and +0.19 /
++0.87 % at receptivity 0 without these edges (it grew with the grid: the 0.25 m path's
+first edge reached 3.91 m/s after 7.65 m and held that speed for 0.10 m), +0.13 / +0.08 %
+and +0.12 / +0.11 % with them (2026-12-22; README "How exact"). Not on coarser grids: on
+the level run at 2 m / 0.1 m/s, receptivity 1, they made the time search end 19 kJ dearer
+(8.00460 against 7.98574 MJ; its single-edge deviations from the hull's paths found no
+cheaper path of the target time on the new edge set). False: none on any grid. [-]"""
 
 
 TF_CURVES = 5
@@ -339,6 +364,16 @@ class _Graph:
             lo_, hi_ = np.minimum(p_a, p_b), np.maximum(p_a, p_b)
             return np.where(cv[bad][hi_] == cv[bad][lo_], cv["D"][hi_] - cv["D"][lo_], np.inf)
 
+        if TRACTION_REACH and _fine(dv):  # full traction as far as each span reaches
+            for k_ in _spans(long_span, 12):
+                for lt in lat_trac:
+                    dist_ = lt.trac["D"]
+                    p_far = np.searchsorted(dist_, dist_[jj * mv] + k_ * self.ds * (1 - 1e-12),
+                                            "right") - 1
+                    d_far = np.minimum(p_far // mv, J - 1) - jj  # speed steps reached
+                    for d_ in np.unique(d_far[d_far >= 1]).tolist():
+                        j_idx = jj[d_far == d_]
+                        add(j_idx, curve_dist(lt.trac, j_idx * mv, (j_idx + d_) * mv), d_)
         for d_ in sorted({int(round(x)) for x in np.geomspace(3, J, 40)}):
             j_idx = jj[jj + d_ < J]
             if j_idx.size:

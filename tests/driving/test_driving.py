@@ -147,15 +147,17 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # below in order: the old optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact
 # costing on sub-steps 7.77577 / 7.56436 / 11.97481 / 3.12155, the 0.05 m/s lattice with spans
 # of 48 steps 7.68941 / 7.48702 / 11.89609 / 3.07217; each re-costed every 0.1 m within 0.05 %.
-CONVERGENCE = {  # re-pinned 2026-12-22 at 0.5 m, where the coasts and limit curves now
-    # reach as far in m/s and metres as at 1 m (graph.COAST_DV, LONG_REACH_M; 7.66343,
-    # 7.45685, 11.84800, 3.01928 MJ before); 2026-12-20 under the time search's gap_tol 5e-5
-    # (GAP_TOL; the former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 /
-    # 7.45720, 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
-    ("Ayat-2", "Ayat-1"): (7.67484, 7.66284),  # -0.08 %
-    ("Ayat-1", "Ayat-2"): (7.46508, 7.45518),  # -0.07 %
-    ("Mazoria", "Chemical Co."): (11.85416, 11.84619),  # -0.05 %
-    ("Chemical Co.", "Mazoria"): (3.03198, 3.01682),  # -0.13 %
+CONVERGENCE = {  # re-pinned 2026-12-22 (second session) at 0.5 m, with the full-traction
+    # edges of graph.TRACTION_REACH on fine grids (7.66284, 7.45518, 11.84619, 3.01682 MJ
+    # before); earlier that day at 0.5 m, where the coasts and limit curves now reach as far
+    # in m/s and metres as at 1 m (graph.COAST_DV, LONG_REACH_M; 7.66343, 7.45685, 11.84800,
+    # 3.01928 MJ before); 2026-12-20 under the time search's gap_tol 5e-5 (GAP_TOL; the
+    # former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 / 7.45720,
+    # 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
+    ("Ayat-2", "Ayat-1"): (7.67484, 7.66282),  # -0.08 %
+    ("Ayat-1", "Ayat-2"): (7.46508, 7.45466),  # -0.07 %
+    ("Mazoria", "Chemical Co."): (11.85416, 11.84430),  # -0.06 %
+    ("Chemical Co.", "Mazoria"): (3.03198, 3.01574),  # -0.14 %
 }
 
 
@@ -163,7 +165,7 @@ def test_grid_convergence_pinned(line, vehicle):
     """Halving ds and dv (1 m / 0.05 m/s -> 0.5 m / 0.025 m/s) lowers the net energy at a
     fixed running time by < 0.5 % of the energy the driving moves around -- the run's
     traction supply energy, or the kinetic energy at line speed (11.2 MJ) where that is
-    larger (measured 0.05-0.13 % with the time search's gap_tol 5e-5, 0.01-0.11 % with 1e-3, on
+    larger (measured 0.06-0.14 % with the time search's gap_tol 5e-5, 0.01-0.11 % with 1e-3, on
     the 0.01 m/s lattice with long edges; 0.04-0.34 % on the
     0.05 m/s lattice with 48-step spans before it; 0.34-0.47 % with the exact costing on
     sub-steps before that, whose coarser curves cost more). Each path takes at most the
@@ -184,6 +186,62 @@ def test_grid_convergence_pinned(line, vehicle):
             assert abs(r.summary()["recost_diff_pct"]) < 0.05, seg.label
         assert vals == pytest.approx(list(pinned), abs=2e-4), seg.label
         assert -5e-3 * scale < vals[1] - vals[0] < 0, (seg.label, vals)
+
+
+def _holds_past_the_farthest(g):
+    """Per (speed level j, span k of the grid's spans) where the traction curve from v_j
+    reaches a higher grid speed within k distance steps: the shortest hold among the
+    full-traction edges of k steps from j that the curve can drive (k ds minus the curve's
+    distance), in units of the curve's distance for one more speed step past the farthest
+    speed it reaches (so < 1 when the edge to that farthest speed is in the graph)."""
+    from aalrt.driving.graph import LONG_REACH_M, LONG_SPAN, _spans
+
+    lat = g.table_track[0][0]  # one section of constant track: its lattice's curve
+    cum, mv, J = lat.trac["D"], lat.mv, g.J
+    long_span = max(LONG_SPAN * 48, math.ceil(LONG_REACH_M / g.ds - 1e-9))
+    out = []
+    for k in _spans(long_span, 12):
+        for j in range(0, J - 1, 7):
+            reach = cum[j * mv] + k * g.ds  # the curve's distance at the span's end
+            far = int(np.searchsorted(cum[::mv], reach * (1 - 1e-12), "right")) - 1
+            if far <= j or far >= J - 1 or not np.isfinite(cum[(far + 1) * mv]):
+                continue
+            step = cum[(far + 1) * mv] - cum[far * mv]  # one more speed step on the curve
+            if math.ceil((cum[far * mv] - cum[j * mv]) / g.ds - 1e-9) != k:
+                continue  # the farthest speed is reached in fewer steps: another span's
+            edges = g.valid[j] & (g.K[j] == k) & (g.D[j] > 0)
+            dist = cum[(j + g.D[j][edges]) * mv] - cum[j * mv]
+            hold = k * g.ds - dist[dist <= k * g.ds * (1 + 1e-12)]
+            if hold.size:
+                out.append(float(hold.min()) / step)
+    return np.array(out)
+
+
+def test_fine_grids_follow_full_traction_as_far_as_each_span_reaches(line):
+    """graph.TRACTION_REACH: on a grid finer than 0.05 m/s, wherever the full-traction curve
+    from a speed level reaches a higher grid speed in a span of k distance steps, the graph
+    has the edge of k steps to the highest such speed: the edge's hold of the remainder is
+    under one more speed step's distance along the curve. On the 48 permil descent of Table
+    A.1 such a hold needs 27 kN of braking, lost at receptivity 0: without these edges the
+    DP's error there grew from 0.5 m to 0.25 m (+0.19 -> +0.87 % of the NLP's traction
+    energy; +0.12 / +0.12 % with them). Measured at 0.5 m / 0.025 m/s: the holds at most
+    0.998 of a step's distance (median 0.48) with the edges, up to 214 (median 1.7) without
+    them; on the 0.05 m/s grid, which has none, up to 110 (median 1.25). So the check fails
+    without the edges."""
+    from aalrt.driving import graph as G
+
+    veh = aalrt.Vehicle.aalrt(regen_model="constant")
+    seg = line.segment("Legehar", "Meskel square-1")  # the descent
+    fine = _holds_past_the_farthest(_Graph(veh, seg, 0.5, 0.025, 0.0, 48))
+    assert fine.size > 100 and fine.max() < 1.0
+    coarse = _holds_past_the_farthest(_Graph(veh, seg, 1.0, 0.05, 0.0, 48))
+    assert coarse.size > 100 and coarse.max() > 1.0
+    try:
+        G.TRACTION_REACH = False
+        without = _holds_past_the_farthest(_Graph(veh, seg, 0.5, 0.025, 0.0, 48))
+    finally:
+        G.TRACTION_REACH = True
+    assert without.max() > 1.0
 
 
 # ------------------------------------------------------------------ ledger

@@ -317,13 +317,11 @@ class _Graph:
         tf_curve = {float(tf_sec[i_]): float(g_of[np.flatnonzero(inv == i_)[0]]) for i_ in top}
         tf_set = sorted(set(tf_set) | set(tf_curve))
         jj = np.arange(J)
-        extra = []  # (levels j, spans k, change d) per call of add, in the order of calls
+        extra = []  # (levels j, distances, change d) per call of add, in the order of calls
         long_span = max(LONG_SPAN * max_span, int(math.ceil(LONG_REACH_M / ds - 1e-9)))
 
         def add(j_idx, dist, d_):  # the edge of ceil(dist / ds) steps for a change of d_
-            k = np.ceil(dist / self.ds - 1e-9)
-            sel = np.isfinite(k) & (k > 1) & (k <= long_span)  # k = 1: edges (a)
-            extra.append((j_idx[sel], k[sel].astype(np.int64), d_))
+            extra.append((j_idx, dist, d_))  # (the spans made at once, below)
 
         # (b) the natural coast over d speed steps (no force): floor and ceil spans (several
         # speed steps per span where the coast is fast, on descents)
@@ -412,7 +410,13 @@ class _Graph:
         for k in slow:
             for d in ((1, -1, 2, -2) if k in (3, 5) else (1, -1)):
                 parts.append((jj, np.full(J, k, dtype=np.int64), np.full(J, d, dtype=np.int64)))
-        parts += [(j_, k_, np.full(j_.size, d_, dtype=np.int64)) for j_, k_, d_ in extra]
+        if extra:  # the edges of add, in the order of its calls
+            j_x = np.concatenate([x[0] for x in extra])
+            k_x = np.ceil(np.concatenate([x[1] for x in extra]) / self.ds - 1e-9)
+            d_x = np.repeat(np.array([x[2] for x in extra], dtype=np.int64),
+                            [x[0].size for x in extra])
+            sel = np.isfinite(k_x) & (k_x > 1) & (k_x <= long_span)  # k = 1: edges (a)
+            parts.append((j_x[sel], k_x[sel].astype(np.int64), d_x[sel]))
         ej = np.concatenate([p[0] for p in parts])
         ek = np.concatenate([p[1] for p in parts])
         ed = np.concatenate([p[2] for p in parts])

@@ -21,6 +21,9 @@ beside it (``target_s``, ``target_GB``) and whether it was met:
   the converged NLP: not measured here, see ``benchmarks/accuracy.py``).
 * ``stgallen``: every section of ``CH_StGallen_Wil_Journey_01`` on its track and train at
   its maximum running time, at the grid ``--intercity-grid``. Target: <= 10 s in all.
+* ``graph_s``, ``coarse_graph_s``, ``search_s``, ``result_s`` (the AALRT runs at 1 m and
+  coarser, Market -> Ridge): where a solve's time goes, its steps timed one by one after
+  the timed solves (``_stages``; ``stages_net_MJ`` its energy, equal to ``net_MJ``).
 * ``casadi`` (``--nlp``): CasADi + IPOPT (``optimal_run_nlp``, 400 intervals, the better of
   two starts) on the level run at the DP's running time, beside the DP.
 
@@ -65,6 +68,37 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _stages(veh, seg, T, ds, dv, repeat=3):
+    """Where one ``optimal_run``'s time goes: its steps, as ``optimal_run`` takes them, each
+    timed (the median of ``repeat``): ``graph_s`` the grid's graph and cost tables,
+    ``coarse_graph_s`` the coarse guess's, ``search_s`` the running-time search (its coarse
+    and fine passes), ``result_s`` the path costed along the track and re-costed every
+    0.1 m. [s]"""
+    import numpy as np
+
+    from aalrt.driving import search as S
+    from aalrt.driving.graph import _graph
+
+    runs = []
+    for _ in range(repeat):
+        t = [time.perf_counter()]
+        r = S._check_inputs(veh, seg, 1.0, ds, dv, T, None)
+        g = _graph(veh, seg, r, ds, dv, 48, None, 0.0, 0.0)
+        t.append(time.perf_counter())
+        guess = S._CoarseGuess.make(g, 48, 3e5)
+        t.append(time.perf_counter())
+        path, info = S._meet_true(S._TimeSearch(g, 3e5, guess, band=True), T, 0.02,
+                                  S.GAP_TOL, 30)
+        t.append(time.perf_counter())
+        res = S._result(g, path, "optimal", r, dict(info))
+        res.recost()
+        t.append(time.perf_counter())
+        runs.append(np.diff(t))
+    med = np.median(runs, axis=0)
+    return dict(graph_s=med[0], coarse_graph_s=med[1], search_s=med[2], result_s=med[3],
+                stages_net_MJ=res.net_energy_J / 1e6)
+
+
 def _aalrt_run(ds, dv, model=None):
     import aalrt
     from aalrt.driving import optimal_run
@@ -80,7 +114,8 @@ def _aalrt_run(ds, dv, model=None):
     s = r.summary()
     return dict(seconds=sorted(times)[len(times) // 2], net_MJ=r.net_energy_J / 1e6,
                 time_s=r.time_s, passes=r.options["passes"],
-                recost_diff_pct=s["recost_diff_pct"])
+                recost_diff_pct=s["recost_diff_pct"],
+                **(_stages(veh, seg, 85.0, ds, dv) if ds >= 1.0 else {}))
 
 
 def _one_pass():
@@ -107,9 +142,10 @@ def _market_ridge():
     t0 = time.perf_counter()
     r = optimal_run(veh, seg, running_time_s=80.0)
     s = r.summary()
-    return dict(seconds=time.perf_counter() - t0, net_MJ=r.net_energy_J / 1e6, time_s=r.time_s,
-                passes=r.options["passes"], recost_diff_pct=s["recost_diff_pct"],
-                note=f"merged_sections={s['merged_sections']}")
+    out = dict(seconds=time.perf_counter() - t0, net_MJ=r.net_energy_J / 1e6, time_s=r.time_s,
+               passes=r.options["passes"], recost_diff_pct=s["recost_diff_pct"],
+               note=f"merged_sections={s['merged_sections']}")
+    return dict(out, **_stages(veh, seg, 80.0, 1.0, 0.05))
 
 
 def _tto_segment(track_file, a, b, name):

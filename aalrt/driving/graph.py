@@ -1274,6 +1274,8 @@ class _Lattice:
         """Realisations 1, 2 and, where the lattice has the auxiliaries' curve, 3
         (:data:`REALISATIONS`) of edges pa -> pb over L: (cost, time) pairs, inf where
         infeasible (and where pa == pb)."""
+        if _dp_kernel.enabled():  # the same compiled (aalrt.driving.kernel), bit for bit
+            return self._limit_modes_compiled(pa, pb, L)
         up, dn = pb > pa, pb < pa
         out = []
         tol = L * (1 + 1e-12)
@@ -1308,6 +1310,24 @@ class _Lattice:
             ok = ok_e & hok
             out.append((np.where(ok, c, np.inf), np.where(ok, t, np.inf)))
         return out
+
+    def _limit_modes_compiled(self, pa, pb, L):
+        """:meth:`limit_modes` compiled (:func:`aalrt.driving.kernel.limit_table`)."""
+        pa, pb = (np.ascontiguousarray(x, dtype=np.int64) for x in (pa, pb))
+        L = np.ascontiguousarray(np.broadcast_to(np.asarray(L, dtype=float), pa.shape))
+        tr, de, h = self.trac, self.dec, self.hold
+        curves = [c for c in ((self.el,) if self.aux is None else (self.el, self.aux))
+                  if c is not None]
+        rows = 2 if self.aux is None else 3
+        cost, t = np.full((rows, pa.size), np.inf), np.full((rows, pa.size), np.inf)
+        arrays = [(c["D"], c["C"], c["T"], c["bad_dn"], c["bad_up"]) for c in curves]
+        arrays += [arrays[0] if arrays else (tr["D"], tr["C"], tr["T"], tr["B"], tr["B"])] * (
+            2 - len(arrays))  # (unused where n_el says so)
+        _dp_kernel.limit_table(pa, pb, L, tr["D"], tr["B"], tr["C"], tr["T"], de["D"], de["B"],
+                               de["C"], de["T"], len(curves), *arrays[0], *arrays[1],
+                               h["traction_work"], h["used"], h["dt"], h["ok"],
+                               float(self.vehicle.transfer_efficiency), cost, t)
+        return [(cost[m], t[m]) for m in range(rows)]
 
     def tables(self, ja, jb, L, geom=None):
         """(cost, time) of edges between speed levels ja -> jb over L under the three

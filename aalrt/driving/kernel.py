@@ -4,8 +4,9 @@ The backward pass of :meth:`aalrt.driving.graph._Graph.solve` (and its policy's 
 every edge of every node: in numpy that is a few array operations per distance stage, whose
 per-call overhead and temporaries dominate on long runs. Where numba is installed (the
 ``fast`` extra: ``pip install aalrt[fast]``) the same loops run compiled here, with each
-pass's choice of every edge's best realisation (:func:`_best_mode`) and the
-constant-acceleration cost tables (:func:`_mode0_table`, split over :data:`THREADS` threads).
+pass's choice of every edge's best realisation (:func:`_best_mode`), the
+constant-acceleration cost tables (:func:`_mode0_table`, split over :data:`THREADS` threads)
+and the limit-curve ones (:func:`_limit_table`).
 They do the same arithmetic in the same order -- one addition per edge, the first minimum on
 ties, as ``numpy.argmin`` -- so the compiled and the numpy pass return the same value function
 and policy bit for bit (``tests/driving/test_dp_kernel.py`` checks it where numba is
@@ -43,7 +44,10 @@ def _load():
         # the helpers the kernels call must be numba functions when the kernels compile
         g["_pairwise"] = numba.njit(cache=True)(_pairwise_py)
         g["_segment_sum"] = numba.njit(cache=True)(_segment_sum_py)
+        g["_rest"] = numba.njit(cache=True)(_rest_py)
+        g["_hold"] = numba.njit(cache=True)(_hold_py)
         _JIT.update(backward=numba.njit(cache=True, nogil=True)(_backward),
+                    limit_table=numba.njit(cache=True, nogil=True)(_limit_table),
                     best_mode=numba.njit(cache=True, nogil=True)(_best_mode),
                     time_to_go=numba.njit(cache=True, nogil=True)(_time_to_go),
                     mode0_table=numba.njit(cache=True, nogil=True)(_mode0_table))
@@ -69,6 +73,11 @@ def best_mode(*args):
 def time_to_go(*args):
     """:func:`_time_to_go`, compiled."""
     return _load()["time_to_go"](*args)
+
+
+def limit_table(*args):
+    """:func:`_limit_table`, compiled."""
+    return _load()["limit_table"](*args)
 
 
 THREADS = max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
@@ -343,4 +352,63 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
             t_out[e] = inf
 
 
-_pairwise_py, _segment_sum_py = _pairwise, _segment_sum  # the plain-Python versions
+# ------------------------------------------------------ the limit-curve tables
+def _rest(length, dist):
+    """``_Lattice._rest`` of one edge: the hold's length L - dist (0 where under 1e-9 L, or
+    where dist is not finite)."""
+    r = length - (dist if np.isfinite(dist) else 0.0)
+    return r if r > 1e-9 * length else 0.0
+
+
+def _hold(h_work, h_used, h_dt, h_ok, eta_t, p, r):
+    """``_Lattice._hold_cost`` of one edge: (cost, time, ok) of holding lattice speed p
+    over r metres (zero length: free)."""
+    if r > 0:
+        return (h_work[p] / eta_t - h_used[p]) * r, h_dt[p] * r, h_ok[p]
+    return 0.0, 0.0, True
+
+
+def _limit_table(pa, pb, L, tr_d, tr_b, tr_c, tr_t, de_d, de_b, de_c, de_t, n_el,
+                 el_d, el_c, el_t, el_dn, el_up, ax_d, ax_c, ax_t, ax_dn, ax_up,
+                 h_work, h_used, h_dt, h_ok, eta_t, cost_out, t_out):
+    """Realisations 1, 2 and 3 of every edge pa -> pb (lattice indices) over L, as
+    ``_Lattice.limit_modes`` element by element, the same operations in the same order.
+    Row 0 of ``cost_out`` / ``t_out``: full traction then a hold, or a hold then the
+    deceleration limit (the curves ``tr_*``, ``de_*``: cumulative distance, bad-piece
+    count, cost, time). Rows 1 and, where ``n_el`` is 2, 2: the electric brake's limit
+    (``el_*``) and the auxiliaries' power (``ax_*``; cumulative distance, cost, time and
+    the bad-piece counts slowing and gaining), a hold before when slowing, after when
+    gaining. The hold at lattice speed p costs (h_work[p] / eta_t - h_used[p]) per metre.
+    inf where infeasible."""
+    inf = float("inf")
+    for e in range(pa.size):
+        p_a, p_b, le = pa[e], pb[e], L[e]
+        up, dn = p_b > p_a, p_b < p_a
+        tol = le * (1 + 1e-12)
+        hp = p_b if up else p_a  # the lattice speed held
+        d_up = tr_d[p_b] - tr_d[p_a]
+        d_dn = de_d[p_a] - de_d[p_b]
+        ok = ((up and tr_b[p_b] == tr_b[p_a] and d_up <= tol)
+              or (dn and de_b[p_a] == de_b[p_b] and d_dn <= tol))
+        hc, ht, hok = _hold(h_work, h_used, h_dt, h_ok, eta_t, hp,
+                            _rest(le, d_up if up else d_dn))
+        if up:
+            c, t = tr_c[p_b] - tr_c[p_a] + hc, tr_t[p_b] - tr_t[p_a] + ht
+        else:
+            c, t = de_c[p_a] - de_c[p_b] + hc, de_t[p_a] - de_t[p_b] + ht
+        ok = ok and hok
+        cost_out[0, e] = c if ok else inf
+        t_out[0, e] = t if ok else inf
+        lo, hi = min(p_a, p_b), max(p_a, p_b)
+        for q in range(n_el):
+            cd, cc, ct, bdn, bup = ((el_d, el_c, el_t, el_dn, el_up) if q == 0
+                                    else (ax_d, ax_c, ax_t, ax_dn, ax_up))
+            d_e = cd[hi] - cd[lo]
+            ok = ((dn and bdn[hi] == bdn[lo]) or (up and bup[hi] == bup[lo])) and d_e <= tol
+            hc, ht, hok = _hold(h_work, h_used, h_dt, h_ok, eta_t, hp, _rest(le, d_e))
+            ok = ok and hok
+            cost_out[q + 1, e] = cc[hi] - cc[lo] + hc if ok else inf
+            t_out[q + 1, e] = ct[hi] - ct[lo] + ht if ok else inf
+
+
+_pairwise_py, _segment_sum_py, _rest_py, _hold_py = _pairwise, _segment_sum, _rest, _hold

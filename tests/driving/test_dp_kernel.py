@@ -1,8 +1,8 @@
 """The optimal-driving DP's compiled inner loops (:mod:`aalrt.driving.kernel`) against its numpy
 path.
 
-Where numba is installed the DP's backward pass, its policy's time-to-go and the
-constant-acceleration cost tables run compiled; ``AALRT_NUMBA=0`` forces the numpy path. The
+Where numba is installed the DP's backward pass, its policy's time-to-go, the
+constant-acceleration and the limit-curve cost tables run compiled; ``AALRT_NUMBA=0`` forces the numpy path. The
 kernels do the numpy path's operations in the same order (the sums as
 ``numpy.add.reduceat``'s pairwise summation), so the two must agree bit for bit; the tests
 ask for what a user sees -- net energy to 1e-9 relative, the same running time -- and for
@@ -120,18 +120,23 @@ def _same_tables(g0, g1):
                for a, b in zip(ta, tb, strict=True))
 
 
-@pytest.mark.parametrize("model", ["physical", "constant", "hill"])
-def test_kernels_as_python_match_numpy(monkeypatch, model):
+@pytest.mark.parametrize("model, receptivity", [
+    ("physical", 1.0), ("constant", 1.0), ("hill", 1.0),
+    ("constant", 0.0),  # the auxiliaries' power curve (realisation 3)
+    ("wang_rakha", 1.0),  # no electric-brake limit curve (its realisation inf)
+])
+def test_kernels_as_python_match_numpy(monkeypatch, model, receptivity):
     """The kernels' logic, run as plain Python (no numba needed) on a coarse grid of the
-    level run (physical and constant regeneration) and of a sampled hill (merged sections,
-    a friction-brake limit), the tables split over three threads: the same tables, value
-    function, policy and time-to-go as the numpy path."""
+    level run (physical, constant and Wang-Rakha regeneration, receptivity 1 and 0) and of
+    a sampled hill (merged sections, a friction-brake limit), the tables split over three
+    threads: the same tables, value function, policy and time-to-go as the numpy path."""
     monkeypatch.setattr(_dp_kernel, "AVAILABLE", True)
     monkeypatch.setattr(_dp_kernel, "enabled",
                         lambda: os.environ.get("AALRT_NUMBA", "1") != "0")
     monkeypatch.setattr(_dp_kernel, "backward", _dp_kernel._backward)
     monkeypatch.setattr(_dp_kernel, "time_to_go", _dp_kernel._time_to_go)
     monkeypatch.setattr(_dp_kernel, "best_mode", _dp_kernel._best_mode)
+    monkeypatch.setattr(_dp_kernel, "limit_table", _dp_kernel._limit_table)
     # the tables split over 3 threads, as the compiled ones are on large grids
     monkeypatch.setattr(_dp_kernel, "mode0_table", lambda *a: _dp_kernel._split_edges(
         _dp_kernel._mode0_table, *a))
@@ -142,10 +147,13 @@ def test_kernels_as_python_match_numpy(monkeypatch, model):
     else:
         veh, seg, grid = aalrt.Vehicle.aalrt(regen_model=model), _level(), (40.0, 1.0)
     monkeypatch.setenv("AALRT_NUMBA", "0")
-    g0 = _graph(veh, seg, 1.0, *grid, 12, None)
+    g0 = _graph(veh, seg, receptivity, *grid, 12, None)
     monkeypatch.setenv("AALRT_NUMBA", "1")
-    g1 = _graph(veh, seg, 1.0, *grid, 12, None)
+    g1 = _graph(veh, seg, receptivity, *grid, 12, None)
     assert g1.merged.any() == (model == "hill")
+    lat = g1.table_track[0][0]
+    assert (lat.el is None) == (model == "wang_rakha")
+    assert (lat.aux is not None) == (receptivity < 1)
     assert _same_tables(g0, g1)
     (p0, o0, k0), (p1, o1, k1) = _solve_both(g0, g1, monkeypatch, 3e5)
     assert p0 == p1 and o0 == o1

@@ -2,8 +2,8 @@
 path.
 
 Where numba is installed the DP's backward pass, its policy's time-to-go, the
-constant-acceleration and the limit-curve cost tables run compiled; ``AALRT_NUMBA=0`` forces the numpy path. The
-kernels do the numpy path's operations in the same order (the sums as
+constant-acceleration and the limit-curve cost tables run compiled; ``AALRT_NUMBA=0`` forces
+the numpy path. The kernels do the numpy path's operations in the same order (the sums as
 ``numpy.add.reduceat``'s pairwise summation), so the two must agree bit for bit; the tests
 ask for what a user sees -- net energy to 1e-9 relative, the same running time -- and for
 equal cost tables. Without numba the same kernels run as plain Python on a small grid, so

@@ -100,7 +100,7 @@ re-costed net energy against the converged NLP, % of its traction energy) the er
 0.5 m / 0.025 m/s and 0.25 m / 0.0125 m/s was +0.13 / +0.21 % at receptivity 1 and +0.19 /
 +0.87 % at receptivity 0 without these edges (it grew with the grid: the 0.25 m path's
 first edge reached 3.91 m/s after 7.65 m and held that speed for 0.10 m), +0.13 / +0.08 %
-and +0.12 / +0.11 % with them (2026-12-22; README "How exact"). Not on coarser grids: on
+and +0.12 / +0.12 % with them (2026-12-22; README "How exact"). Not on coarser grids: on
 the level run at 2 m / 0.1 m/s, receptivity 1, they made the time search end 19 kJ dearer
 (8.00460 against 7.98574 MJ; its single-edge deviations from the hull's paths found no
 cheaper path of the target time on the new edge set). False: none on any grid. [-]"""

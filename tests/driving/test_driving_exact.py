@@ -436,12 +436,44 @@ def test_an_early_result_says_so_and_a_string_time_is_refused():
             aalrt.optimal_run(veh, seg, bad)
 
 
+def test_a_slow_descent_is_judged_on_its_gross_energy():
+    """Legehar -> Meskel square-1 at 127 s (default grid, physical model) draws 10 / 43 kJ of
+    traction and uses 19.0 / 4.9 MJ of regenerated energy (receptivity 1 / 0): its re-costing
+    lies 47 J / 1.45 kJ above its net energy, 0.46 / 3.4 % of the traction energy but under
+    0.05 % of the gross (the larger of the two, :data:`aalrt.driving.COSTING_TOL`), so no
+    CostingWarning. The 47 J is the re-costing's own step: it falls to < 10 J at 0.025 m
+    steps. The 1.45 kJ stays: the rows at the auxiliaries' power (P_el = P_aux) are reported
+    with v^2 linear, and along them the re-costing's min(P, P_aux) drops the +-0.2 % the power
+    varies by."""
+    from aalrt.driving import CostingWarning
+
+    veh = aalrt.Vehicle.aalrt()
+    seg = aalrt.Line.aalrt().segment("Legehar", "Meskel square-1")
+    for r, lo, hi in ((1.0, 0.0, 200.0), (0.0, 1000.0, 2000.0)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CostingWarning)
+            warnings.simplefilter("ignore", UserWarning)  # the early-arrival note, if any
+            res = aalrt.optimal_run(veh, seg, 127.0, receptivity=r)
+        gap = res.recost()["net_energy_J"] - res.net_energy_J
+        assert lo < gap < hi, (r, gap)
+        assert res.summary()["recost_diff_pct"] > 0.05          # of the traction energy
+        assert 100 * gap / res.regen_used_J < 0.05               # of the gross energy
+        assert res.traction_energy_J < 0.01 * res.regen_used_J
+        if r == 1.0:
+            assert res.recost(step_m=0.025)["net_energy_J"] - res.net_energy_J < 10.0
+
+
 def test_a_result_cheaper_than_its_own_path_says_so(monkeypatch):
     """A result that reports less than its path re-costed every 0.1 m costs (past issue 18's
-    0.05 % of the traction energy) says so: a CostingWarning naming the run and both
-    energies. The case: the former clothoid costing (``track.CLOTHOID_BEND = False``: the
-    curve force at its mean over 50 m pieces, v^2 linear) on Ridge -> Market of the example
-    line; the default costing (exact inside clothoids) gives none there, nor on Market -> Ridge."""
+    0.05 %, of the larger of the traction energy and the regenerated energy used) says so: a
+    CostingWarning naming the run, both energies and the scale. The case: the former clothoid
+    costing (``track.CLOTHOID_BEND = False``: the curve force at its mean over 50 m pieces,
+    v^2 linear) on the example line at 1 m / 0.05 m/s, measured: Ridge -> Market 12.6 kJ
+    below (2.1 % of its 0.60 MJ of traction, 0.23 % of its 5.5 MJ used), Market -> Ridge
+    11.0 kJ (0.084 % of its 13.1 MJ of traction). At 4 m / 0.2 m/s Ridge -> Market is 1.2 kJ
+    below: 0.19 % of its traction, which ``summary()["recost_diff_pct"]`` shows, but 0.022 %
+    of its gross energy, so no warning. The default costing (exact inside clothoids) gives
+    none, nor a recost_diff_pct above 0.05 %."""
     import aalrt.driving.track as track
     from aalrt.driving import CostingWarning
 
@@ -449,9 +481,16 @@ def test_a_result_cheaper_than_its_own_path_says_so(monkeypatch):
     veh = aalrt.Vehicle.aalrt()
     with monkeypatch.context() as mp:
         mp.setattr(track, "CLOTHOID_BEND", False)
-        with pytest.warns(CostingWarning, match=r"Ridge -> Market: the DP's net energy .* below"):
+        for a, b, of in (("Ridge", "Market", "the regenerated energy used"),
+                         ("Market", "Ridge", "the traction energy")):
+            with pytest.warns(CostingWarning, match=rf"{a} -> {b}: the DP's net energy .* "
+                              rf"% of {of} below"):
+                res = aalrt.optimal_run(veh, line.segment(a, b), 80.0, ds=1.0, dv=0.05)
+            assert res.summary()["recost_diff_pct"] > 0.05
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CostingWarning)
             res = aalrt.optimal_run(veh, line.segment("Ridge", "Market"), 80.0, ds=4.0, dv=0.2)
-        assert res.summary()["recost_diff_pct"] > 0.05
+        assert res.summary()["recost_diff_pct"] > 0.1
     for a, b in (("Ridge", "Market"), ("Market", "Ridge")):
         with warnings.catch_warnings():
             warnings.simplefilter("error", CostingWarning)

@@ -944,6 +944,7 @@ _ENERGY_KEYS = ("dt", "traction_work", "running_work", "track_work", "electric_w
                 "friction_work", "regen", "aux_served", "to_line", "used")
 
 
+
 class _Lattice:
     """Costing of edges on one piece of constant track (gradient, track force, tunnel), in
     sub-steps bounded by the speeds of a fine lattice (the speed grid's step ``dv`` cut into
@@ -1038,7 +1039,7 @@ class _Lattice:
             dn, upw = a_e > 0, a_e < 0
             d_e = np.where(a_e != 0, dw2 / (2 * np.abs(np.where(a_e != 0, a_e, 1.0))), np.inf)
             u_e, v_e = np.where(dn, w[1:], w[:-1]), np.where(dn, w[:-1], w[1:])
-            self.el = self._curve(u_e, v_e, d_e, a_e == 0)
+            self.el = self._curve(u_e, v_e, d_e, a_e == 0, kink=self.receptivity < 1.0)
             bad = self.el["bad"]
             self.el["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn)]
             self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
@@ -1062,7 +1063,7 @@ class _Lattice:
             d_x = dw2 / (2 * np.abs(a_x))
             u_x, v_x = np.where(dn_x, w[1:], w[:-1]), np.where(dn_x, w[:-1], w[1:])
             if np.any(~bad_x):
-                self.aux = self._curve(u_x, v_x, d_x, bad_x)
+                self.aux = self._curve(u_x, v_x, d_x, bad_x, kink=True)
                 bad = self.aux["bad"]
                 self.aux["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn_x)]
                 self.aux["bad_up"] = np.r_[0, np.cumsum(bad | ~up_x)]
@@ -1091,12 +1092,16 @@ class _Lattice:
             ok &= brake - f_e <= veh.friction_force_N * (1 + _TOL)
         return ok | (d <= 0)
 
-    def _curve(self, u, w, d, bad):
+    def _curve(self, u, w, d, bad, kink=False):
         """Pieces of a limit curve (u -> w over d, lookups at the pieces' mean speeds):
-        energies per piece and their cumulative sums along the lattice."""
+        energies per piece and their cumulative sums along the lattice. ``kink``: the
+        auxiliaries' share of the regenerated energy integrated along each piece
+        (:meth:`_kink`), not taken at its mean power."""
         fin = np.isfinite(d)
         e = self._step(u, w, np.where(fin, d, 0.0), self.mid)
         bad = bad | ~fin | ~e["ok"]
+        if kink:
+            e = self._kink(e, u, w, np.where(fin & ~bad, d, 0.0))
         if self.approx:
             bad |= ~self._limits_ok(u, w, np.where(fin, d, 0.0), self.mid)
         out = dict(piece=e, u=u, w=w, d=np.where(fin, d, np.inf), bad=bad)
@@ -1104,6 +1109,53 @@ class _Lattice:
         for key, val in (("D", out["d"]), ("T", e["dt"]), ("C", cost)):
             out[key] = np.r_[0.0, np.cumsum(np.where(bad, 0.0, val))]
         out["B"] = np.r_[0, np.cumsum(bad)]
+        return out
+
+    def _kink(self, e, u, w, d):
+        """The energies ``e`` of pieces u -> w over d (:meth:`_step`, forces at the mean
+        speed) with the auxiliaries' share of their regenerated energy integrated along
+        each piece, not taken at its mean power.
+
+        On a piece (v^2 linear in s, so v linear in t; the piece's wheel force, hence its
+        electric force F_e) the regenerated power P_el(v) of the ``"constant"`` and
+        ``"physical"`` models is affine in v, hence in t, from P_el(u) to P_el(w) (where
+        neither is cut at 0 by the physical model's no-load loss; there, as before). The
+        auxiliaries take min(P_el, P_aux) and the line the rest, worth only the receptivity:
+        the energy above P_aux is (P_hi - P_aux)^2 / (2 (P_hi - P_lo)) dt where the piece
+        crosses P_aux (P_lo < P_aux < P_hi), all of (P_mean - P_aux) dt where it lies above.
+        The pieces of the auxiliaries'-power curve (realisation 3, :data:`REALISATIONS`) are
+        at P_aux at their mean speed, so each crosses it, and one costed at its mean power
+        alone took all its energy as served to the auxiliaries: on Legehar -> Meskel
+        square-1 at 127 s and receptivity 0 (default grid, physical model), whose train
+        creeps down the 48 per mille descent at ~2.2 m/s on pieces up to 25 m long (the
+        power +-0.2 % along each), the DP reported 1.45 kJ less than its path re-costed
+        every 0.1 m (3.4 % of its 43 kJ of traction; 39 J with this, and its re-costed
+        energy 0.85 kJ lower: the honest costs chose a better path). [J]"""
+        veh = self.vehicle
+        ok = e["ok"] & (d > 0) & np.isfinite(e["dt"]) & (e["dt"] > 0)
+        if not ok.any():
+            return e
+        f_e = e["electric_force"]
+        brake = np.maximum(-e["force"], 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            decel = np.maximum(-(w**2 - u**2) / (2 * np.where(d > 0, d, 1.0)), 0.0)
+            p_u = regen_power(f_e, brake, u, decel, veh)
+            p_w = regen_power(f_e, brake, w, decel, veh)
+            lo, hi = np.minimum(p_u, p_w), np.maximum(p_u, p_w)
+            p_aux = float(veh.aux_power_W)
+            dt = np.where(ok, e["dt"], 0.0)
+            # affine only where neither end is cut at 0 (the physical model's no-load loss
+            # at the lowest speeds): elsewhere the mean power as before
+            p_mean = e["regen"] / np.where(dt > 0, dt, 1.0)
+            ok &= np.abs(0.5 * (p_u + p_w) - p_mean) <= 1e-9 * np.abs(p_mean)
+            above = np.where(lo >= p_aux, e["regen"] - p_aux * dt,
+                             np.where(hi <= p_aux, 0.0, (hi - p_aux) ** 2
+                                      / (2 * np.where(hi > lo, hi - lo, 1.0)) * dt))
+        above = np.where(ok, np.clip(above, 0.0, None), 0.0)
+        out = dict(e)
+        out["aux_served"] = np.where(ok, e["regen"] - above, e["aux_served"])
+        out["to_line"] = np.where(ok, above, e["to_line"])
+        out["used"] = np.where(ok, out["aux_served"] + self.receptivity * above, e["used"])
         return out
 
     # ------------------------------------------------------------ tables

@@ -746,16 +746,14 @@ re-costed every 0.1 m (:meth:`DrivingResult.recost`) before :func:`optimal_run` 
 (issue 18's bound: "within 0.05 % of what the DP reports"). On most runs the traction energy
 is the larger, the scale of ``summary()["recost_diff_pct"]``. Not on a slow run down a steep
 descent, which draws a few kJ of traction and regenerates MJ: Legehar -> Meskel square-1 at
-127 s (1 m / 0.05 m/s, physical model) re-costs 47 J above its net energy at receptivity 1
-(0.46 % of its 10 kJ of traction; 28 J and 1.7 J with steps of 0.05 and 0.025 m: the
-re-costing's own step) and 1.45 kJ at receptivity 0 (of 43 kJ traction and 4.9 MJ used: its
-rows at the auxiliaries' power, P_el = P_aux, are reported with v^2 linear, along which the
-power varies by +-0.2 % and the re-costing's min(P, P_aux) drops the excess; 0.07 % of each
-such row's energy, 0.03 % of the gross). The case that passed the bound: coasts inside a
-clothoid under the former costing (the curve force at its mean over pieces with v^2 linear,
-``aalrt.driving.track.CLOTHOID_BEND = False``; Ridge -> Market of
-``data/lines/example_ttobench.json``: 0.68 % at 1 m / 0.05 m/s, 80 s), exact since
-(:mod:`aalrt.driving.track`)."""
+127 s (1 m / 0.05 m/s, physical model) re-costs 47 / 39 J above its net energy at
+receptivity 1 / 0, 0.46 / 0.09 % of its 10 / 43 kJ of traction, mostly the re-costing's own
+step (1.7 / 25 J with steps of 0.025 m). (At receptivity 0 it was 1.45 kJ, 3.4 %, before the
+auxiliaries' share was integrated along each lattice piece, ``graph._Lattice._kink``.) The
+case that passes the bound: coasts inside a clothoid under the former costing (the curve
+force at its mean over pieces with v^2 linear, ``aalrt.driving.track.CLOTHOID_BEND =
+False``; Ridge -> Market of ``data/lines/example_ttobench.json``: 0.23 % of its 5.5 MJ used
+at 1 m / 0.05 m/s, 80 s), exact since (:mod:`aalrt.driving.track`)."""
 
 
 class CostingWarning(UserWarning):

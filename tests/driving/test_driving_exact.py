@@ -439,28 +439,73 @@ def test_an_early_result_says_so_and_a_string_time_is_refused():
 def test_a_slow_descent_is_judged_on_its_gross_energy():
     """Legehar -> Meskel square-1 at 127 s (default grid, physical model) draws 10 / 43 kJ of
     traction and uses 19.0 / 4.9 MJ of regenerated energy (receptivity 1 / 0): its re-costing
-    lies 47 J / 1.45 kJ above its net energy, 0.46 / 3.4 % of the traction energy but under
+    lies 47 / 39 J above its net energy, 0.46 / 0.09 % of the traction energy but under
     0.05 % of the gross (the larger of the two, :data:`aalrt.driving.COSTING_TOL`), so no
-    CostingWarning. The 47 J is the re-costing's own step: it falls to < 10 J at 0.025 m
-    steps. The 1.45 kJ stays: the rows at the auxiliaries' power (P_el = P_aux) are reported
-    with v^2 linear, and along them the re-costing's min(P, P_aux) drops the +-0.2 % the power
-    varies by."""
+    CostingWarning. Both are mostly the re-costing's own step: at 0.025 m steps 1.7 / 25 J.
+    (At receptivity 0 it was 1.45 kJ before the auxiliaries' share was integrated along each
+    lattice piece, ``graph._Lattice._kink``; the path re-costed is now 0.85 kJ cheaper.)"""
     from aalrt.driving import CostingWarning
 
     veh = aalrt.Vehicle.aalrt()
     seg = aalrt.Line.aalrt().segment("Legehar", "Meskel square-1")
-    for r, lo, hi in ((1.0, 0.0, 200.0), (0.0, 1000.0, 2000.0)):
+    for r in (1.0, 0.0):
         with warnings.catch_warnings():
             warnings.simplefilter("error", CostingWarning)
             warnings.simplefilter("ignore", UserWarning)  # the early-arrival note, if any
             res = aalrt.optimal_run(veh, seg, 127.0, receptivity=r)
         gap = res.recost()["net_energy_J"] - res.net_energy_J
-        assert lo < gap < hi, (r, gap)
+        assert 0.0 < gap < 100.0, (r, gap)
         assert res.summary()["recost_diff_pct"] > 0.05          # of the traction energy
         assert 100 * gap / res.regen_used_J < 0.05               # of the gross energy
         assert res.traction_energy_J < 0.01 * res.regen_used_J
-        if r == 1.0:
-            assert res.recost(step_m=0.025)["net_energy_J"] - res.net_energy_J < 10.0
+        assert res.recost(step_m=0.025)["net_energy_J"] - res.net_energy_J < 0.7 * gap
+
+
+@pytest.mark.parametrize("model", ["constant", "physical"])
+def test_the_auxiliaries_share_is_integrated_along_each_curve_piece(model):
+    """Every piece of the auxiliaries'-power and electric-limit curves of a lattice at
+    receptivity 0.3 (the 48 per mille descent's track force) uses what 2,000 sub-steps of it
+    use, each with its own mean speed for the power (to 1e-6 of the piece's regenerated
+    energy), but for the lowest pieces under the physical model, where the no-load loss cuts
+    the power at 0 and the piece keeps its mean power (under 1 J off); costed at its mean
+    power alone (the former costing) the slow pieces of the auxiliaries' curve are off by
+    more than 1e-4 of theirs."""
+    from aalrt.driving import graph as G
+    from aalrt.physics.blending import regen_power
+    from aalrt.physics.resistance import grade_resistance
+
+    veh = aalrt.Vehicle.aalrt(regen_model=model)
+    g = -math.degrees(math.atan(0.048))
+    lat = G._Lattice(veh, 0.05, 200, g, float(grade_resistance(g, veh)), 0.0, 0.3)
+    assert lat.aux is not None and lat.el is not None
+    n = 2000
+    for cv in (lat.aux, lat.el):
+        e, u, w, d = cv["piece"], cv["u"], cv["w"], cv["d"]
+        sel = np.flatnonzero(~cv["bad"] & (e["regen"] > 0))
+        assert sel.size > 20
+        u_, w_, d_ = u[sel], w[sel], d[sel]
+        q = np.arange(n)
+        ua = np.sqrt(u_[:, None]**2 + (w_[:, None]**2 - u_[:, None]**2) * q / n)
+        wb = np.sqrt(u_[:, None]**2 + (w_[:, None]**2 - u_[:, None]**2) * (q + 1) / n)
+        idx = np.repeat(sel, n)
+        fine = lat._step(ua.ravel(), wb.ravel(), np.repeat(d_ / n, n), lat.mid, idx=idx)
+        used = fine["used"].reshape(sel.size, n).sum(axis=1)
+        regen = fine["regen"].reshape(sel.size, n).sum(axis=1)
+        # where the physical model's no-load loss cuts the power at 0 at one end (the
+        # lowest speeds) the power is not affine and the piece keeps its mean power
+        brake = np.maximum(-e["force"][sel], 0.0)
+        cut = (regen_power(e["electric_force"][sel], brake, np.minimum(u_, w_), 0.0, veh) <= 0
+               ) & (model == "physical")
+        assert cut.sum() <= 2
+        np.testing.assert_allclose(regen[~cut], e["regen"][sel][~cut], rtol=1e-9)
+        err = np.abs(used - e["used"][sel])
+        assert np.all(err[~cut] <= 1e-6 * regen[~cut] + 1e-9 * regen.max()), err.max()
+        assert np.all(err[cut] < 1.0)  # [J]
+        if cv is lat.aux:
+            mean_power = e["aux_served"][sel] + e["to_line"][sel]  # = regen
+            p_aux = veh.aux_power_W * e["dt"][sel]
+            old_used = np.minimum(mean_power, p_aux) + 0.3 * np.maximum(mean_power - p_aux, 0)
+            assert np.max(np.abs(old_used - used) / regen) > 1e-4
 
 
 def test_a_result_cheaper_than_its_own_path_says_so(monkeypatch):

@@ -45,7 +45,8 @@ under the ``"constant"`` and ``"physical"`` models at receptivity 1 and 0.
 
 Usage: ``.venv/bin/python benchmarks/accuracy.py [--quick] [--cases level,climb,...]
 [--models physical,constant] [--receptivities 1,0] [--max-intervals N] [--nlp-budget S]
-[--out NAME] [--grids DS,DV;DS,DV...]`` (``--quick``: the two coarsest DP grids only;
+[--out NAME] [--grids DS,DV;DS,DV...] [--dp-only]`` (``--quick``: the two coarsest DP grids
+only; ``--dp-only``: the DP rows alone, without the NLP or the errors against it;
 ``--out``: another file name in ``results/``, e.g. for a partial run; ``--grids``: these DP
 grids instead of each case's own, e.g. ``"0.5,0.025;0.25,0.0125"`` for a finer one). The
 CSV is rewritten after every case, so an interrupted run keeps what it measured. Times are
@@ -188,7 +189,8 @@ def _nlp_converge(veh, seg, T, r, dp, n0, tol, max_n, oracle, budget):
     return rows
 
 
-def run_case(name, model, r, quick, tol, max_n, oracle, budget, grids_override=None):
+def run_case(name, model, r, quick, tol, max_n, oracle, budget, grids_override=None,
+             dp_only=False):
     from aalrt.driving import optimal_run
 
     build, grids, n0 = CASES[name]
@@ -211,7 +213,8 @@ def run_case(name, model, r, quick, tol, max_n, oracle, budget, grids_override=N
             time_s=res.time_s, trac_over_effort_pct=100 * rc.limits["traction_over_effort"])))
         print(f"  dp {ds:g} m / {dv:g} m/s: {res.net_energy_J / 1e6:.5f} MJ "
               f"(re-costed {rc.net_J / 1e6:.5f}) in {secs:.2f} s", flush=True)
-    nlp = _nlp_converge(veh, seg, T, r, dps[-1][0], n0, tol, max_n, oracle, budget)
+    nlp = [] if dp_only else _nlp_converge(veh, seg, T, r, dps[-1][0], n0, tol, max_n, oracle,
+                                           budget)
     for row in nlp:
         print(f"  nlp {row['n_intervals']}: {row.get('own_net_MJ', math.nan):.5f} MJ "
               f"(re-costed {row.get('recost_net_MJ', math.nan):.5f}) in "
@@ -234,7 +237,7 @@ def run_case(name, model, r, quick, tol, max_n, oracle, budget, grids_override=N
 
 
 def main(cases, models, receptivities, quick=False, tol=0.01, max_n=12800, budget=600.0,
-         out="bench_accuracy.csv", grids=None):
+         out="bench_accuracy.csv", grids=None, dp_only=False):
     RESULTS.mkdir(exist_ok=True)
     oracle = _oracle()
     rows = []
@@ -246,7 +249,8 @@ def main(cases, models, receptivities, quick=False, tol=0.01, max_n=12800, budge
         for model in models:
             for r in receptivities:
                 print(f"{name} {model} r={r:g}", flush=True)
-                rows += run_case(name, model, r, quick, tol, max_n, oracle, budget, grids)
+                rows += run_case(name, model, r, quick, tol, max_n, oracle, budget, grids,
+                                 dp_only)
                 pd.DataFrame(rows).to_csv(RESULTS / out, index=False)
     df = pd.DataFrame(rows)
     df.to_csv(RESULTS / out, index=False)
@@ -269,6 +273,8 @@ if __name__ == "__main__":
     ap.add_argument("--nlp-budget", type=float, default=600.0,
                     help="no further doubling once the NLP took this long [s]")
     ap.add_argument("--out", default="bench_accuracy.csv", help="file name in results/")
+    ap.add_argument("--dp-only", action="store_true",
+                    help="the DP rows alone, no NLP (to compare the DP of two versions)")
     ap.add_argument("--grids", default=None,
                     help="DP grids 'ds,dv;ds,dv;...' [m, m/s] instead of each case's own")
     a = ap.parse_args()
@@ -285,4 +291,4 @@ if __name__ == "__main__":
         raise SystemExit(f"--cases: unknown {bad}; allowed: {', '.join(CASES)}")
     main(a.cases.split(","), a.models.split(","),
          [float(x) for x in a.receptivities.split(",")], a.quick, a.nlp_tol, a.max_intervals,
-         a.nlp_budget, a.out, grids)
+         a.nlp_budget, a.out, grids, a.dp_only)

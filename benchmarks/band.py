@@ -10,7 +10,8 @@ factor both net energies, their difference (``diff_J``, banded - whole grid), bo
 times, duality-gap bounds and pass counts, whether the banded result came from banded passes
 (``banded``; False: the search fell back to the whole grid) and each run's solve times (all
 four targets). Usage: ``.venv/bin/python benchmarks/band.py [--grid DS,DV]
-[--receptivity R]`` (``AALRT_NUMBA=0``: the numpy path).
+[--receptivity R] [--gap-tol X]`` (``AALRT_NUMBA=0``: the numpy path; ``--gap-tol``: the
+time search's tolerance instead of ``aalrt.driving.search.GAP_TOL``).
 """
 
 from __future__ import annotations
@@ -26,10 +27,11 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "bench_band.csv"
 FACTORS = (1.0, 1.03, 1.05, 1.10)
 
 
-def main(ds=1.0, dv=0.05, receptivity=1.0) -> pd.DataFrame:
+def main(ds=1.0, dv=0.05, receptivity=1.0, gap_tol=None) -> pd.DataFrame:
     import aalrt
     from aalrt.driving import optimal_runs
     from aalrt.driving.run import simulate_run
+    from aalrt.driving.search import GAP_TOL
 
     veh, rows = aalrt.Vehicle.aalrt(), []
     optimal_runs(veh, aalrt.Line.aalrt().runs()[0], [85.0], ds=4.0, dv=0.2)  # warm
@@ -42,7 +44,8 @@ def main(ds=1.0, dv=0.05, receptivity=1.0) -> pd.DataFrame:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # early-arrival notes: the same either way
                 res = optimal_runs(veh, seg, targets, receptivity, at_least_minimum=True,
-                                   ds=ds, dv=dv, band=band)
+                                   ds=ds, dv=dv, band=band,
+                                   gap_tol=GAP_TOL if gap_tol is None else gap_tol)
             out[band] = (time.perf_counter() - t0, res)
         for f, a, b in zip(FACTORS, out[False][1], out[True][1], strict=True):
             rows.append(dict(run=seg.label, direction=seg.direction, factor=f,
@@ -75,5 +78,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default="1,0.05")
     ap.add_argument("--receptivity", type=float, default=1.0)
+    ap.add_argument("--gap-tol", type=float, default=None,
+                    help="the time search's gap_tol (default aalrt.driving.search.GAP_TOL)")
     a = ap.parse_args()
-    main(*(float(x) for x in a.grid.split(",")), a.receptivity)
+    main(*(float(x) for x in a.grid.split(",")), a.receptivity, a.gap_tol)

@@ -69,26 +69,29 @@ def _rss_mb():
 
 
 def _stages(veh, seg, T, ds, dv, repeat=3):
-    """Where one ``optimal_run``'s time goes: its steps, as ``optimal_run`` takes them, each
-    timed (the median of ``repeat``): ``graph_s`` the grid's graph and cost tables,
-    ``coarse_graph_s`` the coarse guess's, ``search_s`` the running-time search (its coarse
-    and fine passes), ``result_s`` the path costed along the track and re-costed every
+    """Where one ``optimal_run``'s time goes: its steps, as ``optimal_run`` takes them (with
+    its defaults), each timed (the median of ``repeat``): ``graph_s`` the grid's graph and
+    cost tables, ``coarse_graph_s`` the coarse guess's, ``search_s`` the running-time search
+    (its coarse and fine passes), ``result_s`` the path costed along the track and re-costed every
     0.1 m. [s]"""
+    import inspect
+
     import numpy as np
 
     from aalrt.driving import search as S
     from aalrt.driving.graph import _graph
 
+    o = {k: p.default for k, p in inspect.signature(S.optimal_run).parameters.items()}
     runs = []
     for _ in range(repeat):
         t = [time.perf_counter()]
         r = S._check_inputs(veh, seg, 1.0, ds, dv, T, None)
-        g = _graph(veh, seg, r, ds, dv, 48, None, 0.0, 0.0)
+        g = _graph(veh, seg, r, ds, dv, o["max_span"], None, 0.0, 0.0)
         t.append(time.perf_counter())
-        guess = S._CoarseGuess.make(g, 48, 3e5)
+        guess = S._CoarseGuess.make(g, o["max_span"], o["lam_guess"])
         t.append(time.perf_counter())
-        path, info = S._meet_true(S._TimeSearch(g, 3e5, guess, band=True), T, 0.02,
-                                  S.GAP_TOL, 30)
+        path, info = S._meet_true(S._TimeSearch(g, o["lam_guess"], guess, band=o["band"]), T,
+                                  o["time_tol_s"], o["gap_tol"], o["max_passes"])
         t.append(time.perf_counter())
         res = S._result(g, path, "optimal", r, dict(info))
         res.recost()

@@ -944,7 +944,6 @@ _ENERGY_KEYS = ("dt", "traction_work", "running_work", "track_work", "electric_w
                 "friction_work", "regen", "aux_served", "to_line", "used")
 
 
-
 class _Lattice:
     """Costing of edges on one piece of constant track (gradient, track force, tunnel), in
     sub-steps bounded by the speeds of a fine lattice (the speed grid's step ``dv`` cut into
@@ -1039,7 +1038,7 @@ class _Lattice:
             dn, upw = a_e > 0, a_e < 0
             d_e = np.where(a_e != 0, dw2 / (2 * np.abs(np.where(a_e != 0, a_e, 1.0))), np.inf)
             u_e, v_e = np.where(dn, w[1:], w[:-1]), np.where(dn, w[:-1], w[1:])
-            self.el = self._curve(u_e, v_e, d_e, a_e == 0, kink=self.receptivity < 1.0)
+            self.el = self._curve(u_e, v_e, d_e, a_e == 0, kink=True)
             bad = self.el["bad"]
             self.el["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn)]
             self.el["bad_up"] = np.r_[0, np.cumsum(bad | ~upw)]
@@ -1094,13 +1093,13 @@ class _Lattice:
 
     def _curve(self, u, w, d, bad, kink=False):
         """Pieces of a limit curve (u -> w over d, lookups at the pieces' mean speeds):
-        energies per piece and their cumulative sums along the lattice. ``kink``: the
-        auxiliaries' share of the regenerated energy integrated along each piece
-        (:meth:`_kink`), not taken at its mean power."""
+        energies per piece and their cumulative sums along the lattice. ``kink``: at
+        receptivity below 1, the auxiliaries' share of the regenerated energy integrated
+        along each piece (:meth:`_kink`), not taken at its mean power."""
         fin = np.isfinite(d)
         e = self._step(u, w, np.where(fin, d, 0.0), self.mid)
         bad = bad | ~fin | ~e["ok"]
-        if kink:
+        if kink and self.receptivity < 1.0:
             e = self._kink(e, u, w, np.where(fin & ~bad, d, 0.0))
         if self.approx:
             bad |= ~self._limits_ok(u, w, np.where(fin, d, 0.0), self.mid)

@@ -217,7 +217,7 @@ def _holds_past_the_farthest(g):
     return np.array(out)
 
 
-def test_fine_grids_follow_full_traction_as_far_as_each_span_reaches(line):
+def test_fine_grids_follow_full_traction_as_far_as_each_span_reaches(line, monkeypatch):
     """graph.TRACTION_REACH: on a grid finer than 0.05 m/s, wherever the full-traction curve
     from a speed level reaches a higher grid speed in a span of k distance steps, the graph
     has the edge of k steps to the highest such speed: the edge's hold of the remainder is
@@ -236,11 +236,8 @@ def test_fine_grids_follow_full_traction_as_far_as_each_span_reaches(line):
     assert fine.size > 100 and fine.max() < 1.0
     coarse = _holds_past_the_farthest(_Graph(veh, seg, 1.0, 0.05, 0.0, 48))
     assert coarse.size > 100 and coarse.max() > 1.0
-    try:
-        G.TRACTION_REACH = False
-        without = _holds_past_the_farthest(_Graph(veh, seg, 0.5, 0.025, 0.0, 48))
-    finally:
-        G.TRACTION_REACH = True
+    monkeypatch.setattr(G, "TRACTION_REACH", False)
+    without = _holds_past_the_farthest(_Graph(veh, seg, 0.5, 0.025, 0.0, 48))
     assert without.max() > 1.0
 
 

@@ -502,9 +502,8 @@ def test_the_auxiliaries_share_is_integrated_along_each_curve_piece(model):
         assert np.all(err[~cut] <= 1e-6 * regen[~cut] + 1e-9 * regen.max()), err.max()
         assert np.all(err[cut] < 1.0)  # [J]
         if cv is lat.aux:
-            mean_power = e["aux_served"][sel] + e["to_line"][sel]  # = regen
-            p_aux = veh.aux_power_W * e["dt"][sel]
-            old_used = np.minimum(mean_power, p_aux) + 0.3 * np.maximum(mean_power - p_aux, 0)
+            mean, p_aux = e["regen"][sel], veh.aux_power_W * e["dt"][sel]
+            old_used = np.minimum(mean, p_aux) + 0.3 * np.maximum(mean - p_aux, 0)
             assert np.max(np.abs(old_used - used) / regen) > 1e-4
 
 

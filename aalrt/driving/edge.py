@@ -44,13 +44,59 @@ at the edge's mean speed alone would let the train exceed its power limits at th
 fast end (by 15 % over a 20 m braking edge from 19 m/s)."""
 
 
+def sign_split(force, spread):
+    """A step's wheel force split into its traction and braking parts where it changes sign
+    inside the step.
+
+    Along a constant-acceleration step the wheel force F = M_ef a + R(v) + F_track varies
+    only through the running resistance R(v) (v^2 linear in s, so its C v^2 term is linear
+    in s, and B v nearly so), by ``spread`` = |R(v_b) - R(v_a)| from end to end. Taken
+    affine in s with its distance mean ``force`` (F_m), it runs from F_lo = F_m - spread/2
+    to F_hi = F_m + spread/2. Where F_lo < 0 < F_hi the step pulls over the share
+    F_hi / spread of its length and brakes over the rest, -F_lo / spread: costed at the mean
+    force alone, the two would cancel and the traction energy be undercounted by up to
+    spread d / 8 (a 48.5 km intercity run's coasting edges, whose 0.05 m/s sub-steps of
+    ~23 m each cross F = 0 once: 0.67 kJ below the path re-costed every 0.1 m, issue 18).
+    Elsewhere the step is as before, bit for bit.
+
+    Parameters
+    ----------
+    force : numeric
+        Distance-mean wheel force F_m (+ traction). [N]
+    spread : numeric
+        |F(v_b) - F(v_a)|, the force's change along the step. [N]
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (distance-mean traction force over the step, F_hi^2 / (2 spread) where it crosses,
+        else max(F_m, 0) [N]; mean braking force over its braking part, -F_lo / 2 where it
+        crosses, else max(-F_m, 0) [N]; the braking part's share of the step, -F_lo /
+        spread where it crosses, else 1 [-]).
+    """
+    force = np.asarray(force, dtype=float)
+    spread = np.asarray(spread, dtype=float)
+    hi, lo = force + 0.5 * spread, force - 0.5 * spread
+    cross = (lo < 0) & (hi > 0)
+    trac, brake = np.maximum(force, 0.0), np.maximum(-force, 0.0)
+    if not np.any(cross):
+        return trac, brake, np.ones(np.shape(force))
+    sp = np.where(cross, spread, 1.0)
+    return (np.where(cross, hi * hi / (2 * sp), trac), np.where(cross, -0.5 * lo, brake),
+            np.where(cross, -lo / sp, 1.0))
+
+
 def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,
-                  tunnel_fraction=0.0, check=True, lookups=None):
-    """One constant-acceleration step, forces at the mean speed (see :func:`edge_energy`).
+                  tunnel_fraction=0.0, check=True, lookups=None, spread=None):
+    """One constant-acceleration step, its limits at the mean speed and its running
+    resistance at its distance mean (see :func:`edge_energy`), the traction and braking parts
+    costed apart where the wheel force changes sign inside it (:func:`sign_split`).
 
     ``lookups``: (running + tunnel resistance [N], tractive effort [N], electric-brake limit
     capped at M_ef decel_limit [N]) at the steps' mean speeds, precomputed (the costing
-    lattice, :class:`_Lattice`); None: evaluated here."""
+    lattice, :class:`_Lattice`); None: evaluated here. ``spread``: the running resistance's
+    change |R(v_b) - R(v_a)| along each step [N]; None: evaluated here without ``lookups``,
+    0 (the force taken constant along the step) with them."""
     m = vehicle.effective_mass_kg
     vsum = v_a + v_b
     vm = 0.5 * vsum
@@ -60,11 +106,14 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
         dt = np.where(empty, 0.0, dt)
         a = np.where(empty, 0.0, (v_b**2 - v_a**2) / (2 * np.where(empty, 1.0, d)))
     if lookups is None:
-        r_b = running_resistance(vm, vehicle)
-        if vehicle.tunnel_factor != 1.0 and np.any(tunnel_fraction):
-            r_b = r_b + tunnel_resistance(vm, vehicle) * np.asarray(tunnel_fraction,
-                                                                    dtype=float)
+        # the running resistance at its distance mean, the mean of its ends (v^2 linear in
+        # s: exact for its C v^2 term, B v as at the mean speed)
+        r_ends = (_resistance(v_a, vehicle, tunnel_fraction),
+                  _resistance(v_b, vehicle, tunnel_fraction))
+        r_b = 0.5 * (r_ends[0] + r_ends[1])
         f_t = tractive_effort(vm, gradient_deg, vehicle)
+        if spread is None:
+            spread = np.abs(r_ends[1] - r_ends[0])
     else:
         r_b, f_t, f_lim = lookups
     force = m * a + r_b + track_force_N
@@ -85,14 +134,33 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
         ok &= f_f <= vehicle.friction_force_N * (1 + _TOL)
     if not check:  # re-costing a given motion: every step counts, feasible or not
         ok = np.isfinite(dt)
+    # feasibility at the mean force (above); the energies with the force's sign change
+    # inside the step (the braking part: its mean force over its share of the step)
+    share = 1.0
+    if spread is not None:
+        trac, brake, share = sign_split(force, np.where(empty, 0.0, spread))
+        if vehicle.regen_model == "wang_rakha":
+            f_e = brake
+        else:
+            f_e = np.minimum(brake, f_lim)
+        f_f = brake - f_e
     p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), vehicle)
-    dtt = np.where(ok, dt, 0.0)
+    dtt = np.where(ok, dt * share, 0.0)
     aux, line, used_line = split_regen(np.where(ok, p_el, 0.0), vehicle, receptivity)
-    return dict(ok=ok, dt=dt, force=force, electric_force=f_e, friction_force=f_f,
-                traction_work=trac * d, running_work=r_b * d,
-                track_work=np.asarray(track_force_N) * d + 0 * d, electric_work=f_e * d,
-                friction_work=f_f * d, regen=np.where(ok, p_el, 0.0) * dtt, aux_served=aux * dtt,
+    return dict(ok=ok, dt=dt, force=force, electric_force=f_e * share,
+                friction_force=f_f * share, traction_work=trac * d, running_work=r_b * d,
+                track_work=np.asarray(track_force_N) * d + 0 * d,
+                electric_work=f_e * share * d, friction_work=f_f * share * d,
+                regen=np.where(ok, p_el, 0.0) * dtt, aux_served=aux * dtt,
                 to_line=line * dtt, used=(aux + used_line) * dtt)
+
+
+def _resistance(vm, vehicle, tunnel):
+    """Running resistance plus the tunnel's extra at speeds vm (tunnel: 0..1). [N]"""
+    r = running_resistance(vm, vehicle)
+    if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
+        r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
+    return r
 
 
 def _sub_fractions(v_a, v_b, n_sub):
@@ -174,8 +242,11 @@ def edge_energy(vehicle: Vehicle, v_a, v_b, length_m, gradient_deg, track_force_
     """Forces, energies and feasibility of moving from ``v_a`` to ``v_b`` over ``length_m``.
 
     Constant acceleration a = (v_b^2 - v_a^2) / (2 d), integrated over ``n_sub`` equal
-    sub-steps with the forces, the limits (tractive effort, electric brake) and the power at
-    each sub-step's mean speed; a sub-step of speeds (u, w) over d/n lasts 2 (d/n) / (u + w).
+    sub-steps with the limits (tractive effort, electric brake) and the power at each
+    sub-step's mean speed and the running resistance at its distance mean (the mean of its
+    values at the sub-step's ends: exact for the C v^2 term, v^2 being linear in s); where
+    the wheel force changes sign inside a sub-step its traction and braking parts are costed
+    apart (:func:`sign_split`); a sub-step of speeds (u, w) over d/n lasts 2 (d/n) / (u + w).
 
     Parameters
     ----------

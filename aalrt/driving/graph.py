@@ -13,11 +13,20 @@ from ..physics.blending import electric_brake_limit, electric_force_for_power, r
 from ..physics.resistance import (
     grade_resistance,
     running_resistance,
-    tunnel_resistance,
 )
 from ..physics.traction import tractive_effort
 from . import kernel as _dp_kernel
-from .edge import _TOL, N_SUB, V_LOW, _curve_force, _track, _uniform_step, edge_energy
+from .edge import (
+    _TOL,
+    N_SUB,
+    V_LOW,
+    _curve_force,
+    _resistance,
+    _track,
+    _uniform_step,
+    edge_energy,
+    sign_split,
+)
 from .result import _steps_frame
 from .track import bend_sections, split_on_track, track_pieces
 
@@ -795,14 +804,6 @@ receptivity below 1, under the ``"constant"`` and ``"physical"`` models, whose P
 inverts in closed form)."""
 
 
-def _resistance(vm, vehicle, tunnel):
-    """Running resistance plus the tunnel's extra at speeds vm (tunnel: 0..1). [N]"""
-    r = running_resistance(vm, vehicle)
-    if vehicle.tunnel_factor != 1.0 and np.any(tunnel):
-        r = r + tunnel_resistance(vm, vehicle) * np.asarray(tunnel, dtype=float)
-    return r
-
-
 DV_SUB = 1.0
 """Largest speed change of one sub-step in the DP's costing (:func:`edge_energy`'s
 ``dv_sub``): with it, edges agree with a 0.1 m integration of the same motion to < 0.01 %
@@ -1067,12 +1068,14 @@ class _Lattice:
                 self.aux["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn_x)]
                 self.aux["bad_up"] = np.r_[0, np.cumsum(bad | ~up_x)]
 
-    def _step(self, u, w, d, look, idx=None):
+    def _step(self, u, w, d, look, idx=None, spread=None):
         """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
-        positions ``idx`` of the lookup arrays, or the arrays as they are)."""
+        positions ``idx`` of the lookup arrays, or the arrays as they are); ``spread``: the
+        running resistance's change along each sub-step, for the force's sign change inside
+        it (:func:`aalrt.driving.edge.sign_split`; None: the force constant along it)."""
         lk = look if idx is None else tuple(x[idx] for x in look)
         return _uniform_step(self.vehicle, u, w, d, self.gradient, self.tf, self.receptivity,
-                             self.tunnel, True, lookups=lk)
+                             self.tunnel, True, lookups=lk, spread=spread)
 
     def _limits_ok(self, u, w, d, look):
         """Merged sections: the sub-steps feasible under the largest and the smallest track
@@ -1207,12 +1210,18 @@ class _Lattice:
         mi = np.minimum(idx, self.c.size - 1)
         look = tuple(np.where(at_node, n_[idx], m_[mi]) for n_, m_ in zip(self.node, self.mid,
                                                                             strict=True))
+        # the running resistance at its distance mean along each sub-step, the mean of its
+        # ends (v^2 linear in s: exact for the C v^2 term, B v as at the mid speed); at the
+        # mid speed alone C v^2 fell short by C (w - u)^2 / 4 (0.01 N on a 0.05 m/s
+        # sub-step of the intercity train: 0.33 kJ over its 48.5 km, issue 18)
+        Rn = self.node[0]
+        look = (0.5 * (Rn[b0] + Rn[b1]),) + look[1:]
         if not full:
             return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
-        e = self._step(u, x, dd, look)
+        Rn, FTn = self.node[0], self.node[1]
+        e = self._step(u, x, dd, look, spread=np.abs(Rn[b1] - Rn[b0]))
         # traction within the tractive effort at both ends of each sub-step too (the power
         # limit bends over a sub-step of DV_SUB_HIGH)
-        Rn, FTn = self.node[0], self.node[1]
         with np.errstate(divide="ignore", invalid="ignore"):
             a = np.where(dd > 0, (x**2 - u**2) / (2 * np.where(dd > 0, dd, 1.0)), 0.0)
         for b in (b0, b1):
@@ -1295,13 +1304,16 @@ class _Lattice:
             ok &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0)
         if self.approx:
             ok &= self._limits_ok(u, x, dd, look)
+        # the energies with the force's sign change inside each sub-step (sign_split)
+        trac, brake, share = sign_split(force, np.abs(Rn[b1] - Rn[b0]))
+        f_e = brake if veh.regen_model == "wang_rakha" else np.minimum(brake, f_lim)
         vm = 0.5 * vsum
         p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
         aux = np.minimum(p_el, veh.aux_power_W)
         used = aux + self.receptivity * (p_el - aux)
         with np.errstate(invalid="ignore"):
-            cost = trac * dd / veh.transfer_efficiency - np.where(np.isfinite(dt), used * dt,
-                                                                  0.0)
+            cost = trac * dd / veh.transfer_efficiency - np.where(np.isfinite(dt),
+                                                                  used * (dt * share), 0.0)
         ok = np.logical_and.reduceat(ok, first) & (-a_e <= veh.decel_limit + _TOL)
         c = np.add.reduceat(cost, first)
         t = np.add.reduceat(dt, first)

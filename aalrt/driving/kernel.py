@@ -307,10 +307,11 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
             dt = 2 * dd / vsum if vsum > 0 else inf
             if at_node:
                 k = (b0 + b1) // 2
-                r_b, f_t, f_lim = Rn[k], FTn[k], FEn[k]
+                f_t, f_lim = FTn[k], FEn[k]
             else:
                 k = min((b0 + b1 - 1) // 2, n_c - 1)
-                r_b, f_t, f_lim = Rc[k], FTc[k], FEc[k]
+                f_t, f_lim = FTc[k], FEc[k]
+            r_b = 0.5 * (Rn[b0] + Rn[b1])  # the distance mean (graph._Lattice.mode0)
             force = m * a + r_b + tf
             trac = max(force, 0.0)
             brake = max(-force, 0.0)
@@ -332,6 +333,17 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
                     b_s = max(-(m * a_s + r_b + tf_e), 0.0)
                     fe_s = b_s if wang_rakha else min(b_s, f_lim)
                     okq = okq and (b_s - fe_s <= friction * up)
+            # the energies with the force's sign change inside the sub-step
+            # (aalrt.driving.edge.sign_split)
+            spread = abs(Rn[b1] - Rn[b0])
+            f_hi = force + 0.5 * spread
+            f_lo = force - 0.5 * spread
+            share = 1.0
+            if f_lo < 0 and f_hi > 0:
+                trac = f_hi * f_hi / (2 * spread)
+                brake = -0.5 * f_lo
+                share = -f_lo / spread
+                f_e = brake if wang_rakha else min(brake, f_lim)
             vm = 0.5 * vsum
             if model == 0:
                 p_el = max(eta_r * f_e * vm - (p0 if f_e * vm > 0 else 0.0), 0.0)
@@ -339,7 +351,7 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
                 p_el = c_const * f_e * vm
             aux = min(p_el, aux_power)
             used = aux + receptivity * (p_el - aux)
-            cbuf[q] = trac * dd / eta_t - (used * dt if fin else 0.0)
+            cbuf[q] = trac * dd / eta_t - (used * (dt * share) if fin else 0.0)
             tbuf[q] = dt
             if not okq:
                 ok = False

@@ -147,17 +147,21 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # below in order: the old optimistic costing 7.66123 / 7.45254 / 11.84418 / 3.00814, the exact
 # costing on sub-steps 7.77577 / 7.56436 / 11.97481 / 3.12155, the 0.05 m/s lattice with spans
 # of 48 steps 7.68941 / 7.48702 / 11.89609 / 3.07217; each re-costed every 0.1 m within 0.05 %.
-CONVERGENCE = {  # re-pinned 2026-12-22 (second session) at 0.5 m, with the full-traction
+CONVERGENCE = {  # re-pinned 2026-12-22 (fourth session), each constant-acceleration
+    # sub-step's traction and braking parts costed apart where its force changes sign and its
+    # running resistance at its distance mean (edge.sign_split; 7.67484 at 1 m, the time
+    # search ending 0.4 ms shorter on a path 0.18 kJ dearer, and 7.45466, 11.84430, 3.01574
+    # at 0.5 m before); second session at 0.5 m, with the full-traction
     # edges of graph.TRACTION_REACH on fine grids (7.66284, 7.45518, 11.84619, 3.01682 MJ
     # before); earlier that day at 0.5 m, where the coasts and limit curves now reach as far
     # in m/s and metres as at 1 m (graph.COAST_DV, LONG_REACH_M; 7.66343, 7.45685, 11.84800,
     # 3.01928 MJ before); 2026-12-20 under the time search's gap_tol 5e-5 (GAP_TOL; the
     # former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 / 7.45720,
     # 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
-    ("Ayat-2", "Ayat-1"): (7.67484, 7.66282),  # -0.08 %
-    ("Ayat-1", "Ayat-2"): (7.46508, 7.45466),  # -0.07 %
-    ("Mazoria", "Chemical Co."): (11.85416, 11.84430),  # -0.06 %
-    ("Chemical Co.", "Mazoria"): (3.03198, 3.01574),  # -0.14 %
+    ("Ayat-2", "Ayat-1"): (7.67504, 7.66282),  # -0.08 %
+    ("Ayat-1", "Ayat-2"): (7.46508, 7.45469),  # -0.07 %
+    ("Mazoria", "Chemical Co."): (11.85416, 11.84431),  # -0.06 %
+    ("Chemical Co.", "Mazoria"): (3.03198, 3.01575),  # -0.14 %
 }
 
 
@@ -359,7 +363,8 @@ def test_edge_energy_constant_model_by_hand(vehicle):
     e = edge_energy(v, 10.0, 9.0, 50.0, 0.0, 0.0, n_sub=1)
     m = v.effective_mass_kg
     a = (81 - 100) / 100
-    r = aalrt.running_resistance(9.5, v)
+    # the running resistance's distance mean (v^2 linear in s: exact for C v^2)
+    r = 0.5 * (aalrt.running_resistance(10.0, v) + aalrt.running_resistance(9.0, v))
     f_b = -(m * a + r)
     assert e["ok"] and e["dt"] == pytest.approx(100 / 19)
     assert e["electric_force"] == pytest.approx(f_b)  # below the electric limit

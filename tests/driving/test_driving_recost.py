@@ -397,6 +397,54 @@ def test_dp_path_respects_speed_and_rate_limits(case):
     assert abs(rc.ledger_residual_J()) <= 1e-9 * rc.traction_work_J
 
 
+
+@pytest.mark.parametrize("model", ["physical", "constant"])
+def test_a_step_whose_force_changes_sign_is_costed_by_both_parts(model):
+    """A constant-acceleration step on the level whose wheel force is zero at its mid speed
+    (a slowing at the resistance's own rate: pulling at its fast end, braking at its slow
+    one) costs its traction and braking parts apart (``aalrt.driving.edge.sign_split``): its
+    traction work and regenerated energy within 1 % of the oracle's every 1 mm (measured
+    0.03 %). Costed at its mean force alone its traction work was 0 and its regenerated
+    energy 6 % of the oracle's (the force spreads over 52 N along the 868 m step: 5.6 kJ of
+    traction missed)."""
+    from aalrt.driving import edge_energy
+    from aalrt.physics.resistance import running_resistance
+
+    v = dataclasses.replace(aalrt.Vehicle.aalrt(regen_model=model), aux_power_W=0.0)
+    va, vb = 17.0, 16.0
+    # the step's length such that its deceleration is the resistance's distance mean's
+    r_mean = 0.5 * float(running_resistance(va, v) + running_resistance(vb, v))
+    d = (va**2 - vb**2) * v.effective_mass_kg / (2 * r_mean)
+    seg = Segment("a", "b", d, 0.0, 0, "forward")
+    rc = oracle.recost(v, seg, _rows(np.array([0.0, d]), np.array([va, vb])), 0.0, h=1e-3)
+    e = edge_energy(v, va, vb, d, 0.0, 0.0, 0.0, n_sub=1)
+    assert rc.traction_work_J > 1e3
+    assert float(e["traction_work"]) == pytest.approx(rc.traction_work_J, rel=1e-2)
+    # the physical model's no-load loss takes all of the braking part's ~0.3 kW
+    assert rc.regen_J > 1e3 if model == "constant" else rc.regen_J == 0.0
+    assert float(e["regen"]) == pytest.approx(rc.regen_J, rel=1e-2)
+    # the ledger closes: traction less braking work is the mean force's work (0 here)
+    brake = float(e["electric_work"] + e["friction_work"])
+    assert float(e["traction_work"]) - brake == pytest.approx(0.0, abs=1e-6 * brake)
+
+
+def test_a_long_coasting_run_is_not_cheaper_than_its_path():
+    """A 3 km level run whose optimum coasts, at receptivity 0 and without auxiliaries (every
+    joule braked is lost): the DP's net energy is within 1 J (1e-7 of its 12.4 MJ) of its
+    path re-costed every 0.1 m (measured 0.03 J). Its coasting edges' 0.05 m/s sub-steps of
+    ~20 m each cross F = 0 once; costed at their mean force, with the running resistance at
+    their mid speed, the DP reported 38 J less than its path costs (on the 48.5 km intercity
+    run of ``benchmarks/accuracy.py`` at 10 m, 0.37 kJ)."""
+    from aalrt.driving import flat_out
+
+    v = dataclasses.replace(aalrt.Vehicle.aalrt(regen_model="constant"), aux_power_W=0.0)
+    seg = Segment("a", "b", 3000.0, 0.0, 0, "forward")
+    T = 1.2 * flat_out(v, seg, ds=1.0).time_s
+    res = aalrt.optimal_run(v, seg, T, receptivity=0.0, ds=4.0, dv=0.2)
+    assert (res.steps.regime == "coast").sum() >= 10
+    rc = oracle.recost(v, seg, res, 0.0)
+    assert abs(rc.net_J - res.net_energy_J) <= 1.0, (rc.net_J, res.net_energy_J)
+
 def _table():
     rows = []
     for case in CASES:

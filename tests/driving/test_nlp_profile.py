@@ -155,12 +155,15 @@ def _cld():
     pytest.param((_cld, 1600), id="climb-level-descent"),
     pytest.param(("Meskel square-1", "Legehar", 95.0), id="climb", marks=pytest.mark.xfail(
         strict=True, reason="measured: on the 2.767 deg climb (constant model, receptivity "
-        "1) the DP's re-costed net energy at 4 / 2 / 1 / 0.5 m is 35.12292, 35.12122, "
-        "35.12122, 35.12158 MJ (2026-12-20, with the time search's gap_tol 5e-5; 35.1335, "
-        "35.1455, 35.1478, 35.1355 MJ with 1e-3, whose bounds of up to 15 kJ dominated): "
-        "equal from 2 m to 1 m and 0.36 kJ (0.001 % of the traction energy) up at 0.5 m, "
-        "all within 0.007 % of the converged NLP (35.1205 MJ). Issue 18 part 4 asks for a "
-        "monotone decrease: not met here, at the NLP reference's own resolution")),
+        "1) the DP's re-costed net energy at 4 / 2 / 1 / 0.5 m is 35.122921, 35.121225, "
+        "35.121216, 35.121443 MJ (2026-12-22, with the sign split of edge.sign_split; "
+        "35.12292, 35.12122, 35.12122, 35.12158 MJ on 2026-12-20 with the time search's "
+        "gap_tol 5e-5; 35.1335, 35.1455, 35.1478, 35.1355 MJ with 1e-3, whose bounds of up "
+        "to 15 kJ dominated): 9 J down from 2 m to 1 m and 0.23 kJ (0.0007 % of the traction "
+        "energy) up at 0.5 m, inside that solve's duality-gap bound (2.5 kJ, which gap_tol "
+        "1e-6 leaves as it is: the time search is not exact), all within 0.007 % of the "
+        "converged NLP (35.1205 MJ). Issue 18 part 4 asks for a monotone decrease: not met "
+        "here, at the NLP reference's own resolution")),
 ])
 def test_dp_error_shrinks_monotonically_as_the_grid_is_refined(case):
     """Constant model, receptivity 1: the DP's re-costed net energy at 4 m / 0.2 m/s, 2 m /

@@ -86,21 +86,66 @@ def sign_split(force, spread):
             np.where(cross, -lo / sp, 1.0))
 
 
+def limit_split(brake, f_lim, change):
+    """The electric brake's force over a step where the braking force crosses the electric
+    brake's limit inside it.
+
+    The electric brake takes min(F_b, F_e,max) and friction the rest. Along a step the excess
+    F_b - F_e,max changes by ``change`` (the braking force through the running resistance,
+    the limit through its speed dependence: power, adhesion). Taken affine in s with its mean
+    (F_b - F_e,max at the step's mean, E_m), it runs from E_m - |change|/2 to E_m + |change|/2;
+    where that straddles 0 the friction brake works only over the part above it, on average
+    E_hi^2 / (2 |change|), and the electric brake takes the rest. Costed at the mean alone,
+    min(F_b, F_e,max) is the larger (min is concave): on the 48 per mille descent at
+    receptivity 1 (0.25 m grid) such steps, braking at the limit while gaining speed,
+    reported 0.27 kJ more regenerated than their path gives re-costed every 0.1 m (issue 18).
+    Elsewhere min(F_b, F_e,max), bit for bit.
+
+    Parameters
+    ----------
+    brake : numeric
+        Braking force F_b at the step's mean (>= 0). [N]
+    f_lim : numeric
+        The electric brake's limit at the step's mean. [N]
+    change : numeric
+        The excess's change along the step (either sign). [N]
+
+    Returns
+    -------
+    numpy.ndarray
+        The electric brake's distance-mean force over the step. [N]
+    """
+    brake = np.asarray(brake, dtype=float)
+    f_e = np.minimum(brake, f_lim)
+    spread = np.abs(np.asarray(change, dtype=float))
+    excess = brake - f_lim
+    hi, lo = excess + 0.5 * spread, excess - 0.5 * spread
+    cross = (lo < 0) & (hi > 0)
+    if not np.any(cross):
+        return f_e
+    sp = np.where(cross, spread, 1.0)
+    return np.where(cross, brake - hi * hi / (2 * sp), f_e)
+
+
 def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,
-                  tunnel_fraction=0.0, check=True, lookups=None, spread=None):
+                  tunnel_fraction=0.0, check=True, lookups=None, changes=None):
     """One constant-acceleration step, its limits at the mean speed and its running
     resistance at its distance mean (see :func:`edge_energy`), the traction and braking parts
-    costed apart where the wheel force changes sign inside it (:func:`sign_split`).
+    costed apart where the wheel force changes sign inside it (:func:`sign_split`) and the
+    electric and friction brakes where the braking force crosses the electric brake's limit
+    (:func:`limit_split`).
 
     ``lookups``: (running + tunnel resistance [N], tractive effort [N], electric-brake limit
     capped at M_ef decel_limit [N]) at the steps' mean speeds, precomputed (the costing
-    lattice, :class:`_Lattice`); None: evaluated here. ``spread``: the running resistance's
-    change |R(v_b) - R(v_a)| along each step [N]; None: evaluated here without ``lookups``,
-    0 (the force taken constant along the step) with them."""
+    lattice, :class:`_Lattice`); None: evaluated here. ``changes``: the running resistance's
+    and the electric-brake limit's changes along each step, (R(v_b) - R(v_a), F_e,max(v_b) -
+    F_e,max(v_a)) [N] (or both the other way); None: evaluated here without ``lookups``, none
+    (the forces taken constant along the step) with them."""
     m = vehicle.effective_mass_kg
     vsum = v_a + v_b
     vm = 0.5 * vsum
     empty = np.asarray(d) <= 0  # a zero-length sub-step (the low-speed split): no effect
+    wang_rakha = vehicle.regen_model == "wang_rakha"
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = np.where(vsum > 0, 2 * d / np.where(vsum > 0, vsum, 1.0), np.inf)
         dt = np.where(empty, 0.0, dt)
@@ -112,8 +157,12 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
                   _resistance(v_b, vehicle, tunnel_fraction))
         r_b = 0.5 * (r_ends[0] + r_ends[1])
         f_t = tractive_effort(vm, gradient_deg, vehicle)
-        if spread is None:
-            spread = np.abs(r_ends[1] - r_ends[0])
+        if not wang_rakha:
+            f_lim = _brake_limit(vm, gradient_deg, vehicle)
+        if changes is None:
+            changes = (r_ends[1] - r_ends[0], 0.0 if wang_rakha else (
+                _brake_limit(v_b, gradient_deg, vehicle)
+                - _brake_limit(v_a, gradient_deg, vehicle)))
     else:
         r_b, f_t, f_lim = lookups
     force = m * a + r_b + track_force_N
@@ -122,27 +171,24 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
     ok = np.isfinite(dt)
     ok &= (trac <= f_t * (1 + _TOL) + _TOL) & ~((force > 0) & (a > vehicle.accel_limit + _TOL))
     ok &= -a <= vehicle.decel_limit + _TOL
-    if vehicle.regen_model == "wang_rakha":
-        f_e = brake
-    else:
-        if lookups is None:
-            f_lim = np.minimum(electric_brake_limit(vm, gradient_deg, vehicle),
-                               m * vehicle.decel_limit)
-        f_e = np.minimum(brake, f_lim)
+    f_e = brake if wang_rakha else np.minimum(brake, f_lim)
     f_f = brake - f_e
     if vehicle.friction_force_N is not None:
         ok &= f_f <= vehicle.friction_force_N * (1 + _TOL)
     if not check:  # re-costing a given motion: every step counts, feasible or not
         ok = np.isfinite(dt)
-    # feasibility at the mean force (above); the energies with the force's sign change
-    # inside the step (the braking part: its mean force over its share of the step)
+    # feasibility at the mean forces (above); the energies with the force's sign change
+    # inside the step (the braking part: its mean force over its share of the step) and the
+    # braking force's crossing of the electric brake's limit
     share = 1.0
-    if spread is not None:
-        trac, brake, share = sign_split(force, np.where(empty, 0.0, spread))
-        if vehicle.regen_model == "wang_rakha":
-            f_e = brake
+    if changes is not None:
+        d_r = np.where(empty, 0.0, changes[0])
+        trac, brake, share = sign_split(force, np.abs(d_r))
+        if not wang_rakha:
+            # the excess F_b - F_e,max changes by -(dR + dF_e,max) along the step
+            f_e = limit_split(brake, f_lim, np.where(empty, 0.0, d_r + changes[1]))
         else:
-            f_e = np.minimum(brake, f_lim)
+            f_e = brake
         f_f = brake - f_e
     p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), vehicle)
     dtt = np.where(ok, dt * share, 0.0)
@@ -153,6 +199,12 @@ def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity
                 electric_work=f_e * share * d, friction_work=f_f * share * d,
                 regen=np.where(ok, p_el, 0.0) * dtt, aux_served=aux * dtt,
                 to_line=line * dtt, used=(aux + used_line) * dtt)
+
+
+def _brake_limit(v, gradient_deg, vehicle):
+    """The electric brake's limit capped at M_ef decel_limit at speeds v. [N]"""
+    return np.minimum(electric_brake_limit(v, gradient_deg, vehicle),
+                      vehicle.effective_mass_kg * vehicle.decel_limit)
 
 
 def _resistance(vm, vehicle, tunnel):

@@ -25,6 +25,7 @@ from .edge import (
     _track,
     _uniform_step,
     edge_energy,
+    limit_split,
     sign_split,
 )
 from .result import _steps_frame
@@ -1068,14 +1069,16 @@ class _Lattice:
                 self.aux["bad_dn"] = np.r_[0, np.cumsum(bad | ~dn_x)]
                 self.aux["bad_up"] = np.r_[0, np.cumsum(bad | ~up_x)]
 
-    def _step(self, u, w, d, look, idx=None, spread=None):
+    def _step(self, u, w, d, look, idx=None, changes=None):
         """_uniform_step on sub-steps (u -> w over d) with the lookups ``look`` (at the
-        positions ``idx`` of the lookup arrays, or the arrays as they are); ``spread``: the
-        running resistance's change along each sub-step, for the force's sign change inside
-        it (:func:`aalrt.driving.edge.sign_split`; None: the force constant along it)."""
+        positions ``idx`` of the lookup arrays, or the arrays as they are); ``changes``: the
+        running resistance's and the electric brake limit's changes along each sub-step, for
+        the force's sign change and the limit's crossing inside it
+        (:func:`aalrt.driving.edge.sign_split`, :func:`~aalrt.driving.edge.limit_split`; None:
+        the forces constant along it)."""
         lk = look if idx is None else tuple(x[idx] for x in look)
         return _uniform_step(self.vehicle, u, w, d, self.gradient, self.tf, self.receptivity,
-                             self.tunnel, True, lookups=lk, spread=spread)
+                             self.tunnel, True, lookups=lk, changes=changes)
 
     def _limits_ok(self, u, w, d, look):
         """Merged sections: the sub-steps feasible under the largest and the smallest track
@@ -1219,7 +1222,8 @@ class _Lattice:
         if not full:
             return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
         Rn, FTn = self.node[0], self.node[1]
-        e = self._step(u, x, dd, look, spread=np.abs(Rn[b1] - Rn[b0]))
+        FEn = self.node[2]
+        e = self._step(u, x, dd, look, changes=(Rn[b1] - Rn[b0], FEn[b1] - FEn[b0]))
         # traction within the tractive effort at both ends of each sub-step too (the power
         # limit bends over a sub-step of DV_SUB_HIGH)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -1304,9 +1308,14 @@ class _Lattice:
             ok &= (f <= FTn[b] * (1 + _TOL) + _TOL) | (f <= 0)
         if self.approx:
             ok &= self._limits_ok(u, x, dd, look)
-        # the energies with the force's sign change inside each sub-step (sign_split)
-        trac, brake, share = sign_split(force, np.abs(Rn[b1] - Rn[b0]))
-        f_e = brake if veh.regen_model == "wang_rakha" else np.minimum(brake, f_lim)
+        # the energies with the force's sign change inside each sub-step (sign_split) and the
+        # braking force's crossing of the electric brake's limit (limit_split)
+        d_r = Rn[b1] - Rn[b0]
+        trac, brake, share = sign_split(force, np.abs(d_r))
+        if veh.regen_model == "wang_rakha":
+            f_e = brake
+        else:
+            f_e = limit_split(brake, f_lim, d_r + (self.node[2][b1] - self.node[2][b0]))
         vm = 0.5 * vsum
         p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
         aux = np.minimum(p_el, veh.aux_power_W)

@@ -148,17 +148,19 @@ def test_dp_equals_brute_force_on_a_tiny_grid():
 # costing on sub-steps 7.77577 / 7.56436 / 11.97481 / 3.12155, the 0.05 m/s lattice with spans
 # of 48 steps 7.68941 / 7.48702 / 11.89609 / 3.07217; each re-costed every 0.1 m within 0.05 %.
 CONVERGENCE = {  # re-pinned 2026-12-22 (fourth session), each constant-acceleration
-    # sub-step's traction and braking parts costed apart where its force changes sign and its
-    # running resistance at its distance mean (edge.sign_split; 7.67484 at 1 m, the time
-    # search ending 0.4 ms shorter on a path 0.18 kJ dearer, and 7.45466, 11.84430, 3.01574
-    # at 0.5 m before); second session at 0.5 m, with the full-traction
+    # sub-step's traction and braking parts costed apart where its force changes sign, its
+    # electric and friction brakes where its braking force crosses the electric limit, and
+    # its running resistance at its distance mean (edge.sign_split, edge.limit_split;
+    # 7.67484 at 1 m, the time search ending 0.4 ms shorter on a path 0.18 kJ dearer, and
+    # 7.66282, 7.45466, 11.84430, 3.01574 at 0.5 m before); second session at 0.5 m, with the
+    # full-traction
     # edges of graph.TRACTION_REACH on fine grids (7.66284, 7.45518, 11.84619, 3.01682 MJ
     # before); earlier that day at 0.5 m, where the coasts and limit curves now reach as far
     # in m/s and metres as at 1 m (graph.COAST_DV, LONG_REACH_M; 7.66343, 7.45685, 11.84800,
     # 3.01928 MJ before); 2026-12-20 under the time search's gap_tol 5e-5 (GAP_TOL; the
     # former 1e-3 left bounds of up to 15 kJ, and 7.67484 / 7.66997, 7.46816 / 7.45720,
     # 11.85416 / 11.85223, 3.03201 / 3.01929 MJ); 1 m -> 0.5 m in % of the scale below
-    ("Ayat-2", "Ayat-1"): (7.67504, 7.66282),  # -0.08 %
+    ("Ayat-2", "Ayat-1"): (7.67505, 7.66283),  # -0.08 %
     ("Ayat-1", "Ayat-2"): (7.46508, 7.45469),  # -0.07 %
     ("Mazoria", "Chemical Co."): (11.85416, 11.84431),  # -0.06 %
     ("Chemical Co.", "Mazoria"): (3.03198, 3.01575),  # -0.14 %

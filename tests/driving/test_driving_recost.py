@@ -428,6 +428,34 @@ def test_a_step_whose_force_changes_sign_is_costed_by_both_parts(model):
     assert float(e["traction_work"]) - brake == pytest.approx(0.0, abs=1e-6 * brake)
 
 
+
+@pytest.mark.parametrize("model", ["physical", "constant"])
+def test_a_step_whose_brake_crosses_the_electric_limit_is_costed_by_both_brakes(model):
+    """A constant-acceleration step gaining speed down the 2.767 deg descent (15.5 ->
+    16.5 m/s) whose braking force equals the electric brake's limit at its mid speed: the
+    power limit falls from 23.5 to 22.1 kN along it, so friction works over its faster half
+    (``aalrt.driving.edge.limit_split``). Its friction work within 1 % of the oracle's every
+    1 mm and its regenerated energy within 0.01 % (measured 0.10 % and 0.001 %). Costed at
+    its mid speed alone the electric brake took 88 J of the oracle's 38.6 kJ of friction and
+    the step regenerated 0.8 % too much."""
+    from aalrt.driving import edge_energy
+    from aalrt.physics.blending import electric_brake_limit
+    from aalrt.physics.resistance import grade_resistance, running_resistance
+
+    v = aalrt.Vehicle.aalrt(regen_model=model)
+    g, va, vb = -2.767, 15.5, 16.5
+    tf = float(grade_resistance(g, v))
+    r_mean = 0.5 * float(running_resistance(va, v) + running_resistance(vb, v))
+    # the acceleration at which the braking force is the limit at the mid speed
+    a = (-tf - r_mean - float(electric_brake_limit(16.0, g, v))) / v.effective_mass_kg
+    d = (vb**2 - va**2) / (2 * a)
+    seg = Segment("a", "b", d, g, 0, "forward")
+    rc = oracle.recost(v, seg, _rows(np.array([0.0, d]), np.array([va, vb])), 1.0, h=1e-3)
+    e = edge_energy(v, va, vb, d, g, tf, 1.0, n_sub=1)
+    assert rc.friction_work_J > 3e4
+    assert float(e["friction_work"]) == pytest.approx(rc.friction_work_J, rel=1e-2)
+    assert float(e["regen"]) == pytest.approx(rc.regen_J, rel=1e-4)
+
 def test_a_long_coasting_run_is_not_cheaper_than_its_path():
     """A 3 km level run whose optimum coasts, at receptivity 0 and without auxiliaries (every
     joule braked is lost): the DP's net energy is within 1 J (1e-7 of its 12.4 MJ) of its

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..physics.resistance import curve_resistance, grade_resistance
+from .edge import V_LOW
 
 CLOTHOID_PIECE_M = 50.0
 """Longest piece of a clothoid (curvature linear in s) over which the DP's tables take the
@@ -282,12 +283,26 @@ def split_on_track(tp: TrackPieces, s_a, s_b, v_a, v_b, n_sub):
     return (parent, pa, pb, va, vb, ns, tp.force[idx], tp.gradient[idx], tp.tunnel[idx])
 
 
+FINE_DV = 0.05
+"""Largest speed change of a step of :func:`fine_recost` (besides its ``step_m``), above
+:data:`aalrt.driving.edge.V_LOW`; below it :data:`FINE_DV_LOW`, where the electric brake
+fades out and the no-load loss takes the regenerated power to 0 (at 0.1 m steps alone the
+re-costing of Market -> Ridge's optimum, physical model, lay 50 J above its converged
+value, 0.75 J; with these cuts 0.82 J). [m/s]"""
+
+FINE_DV_LOW = 0.01
+"""Largest speed change of a step of :func:`fine_recost` below V_LOW. [m/s]"""
+
+
 def fine_recost(result, step_m: float = 0.1) -> dict:
     """Re-cost a driven path (a :class:`aalrt.driving.DrivingResult`) in steps of at most
     ``step_m``, with the track looked up at each step's midpoint.
 
     Each row of ``result.steps`` is a motion with v^2 linear in s; it is cut into
-    ceil(length / step_m) equal steps, each with the forces at its mean speed and the local
+    ceil(length / step_m) equal steps and, besides, wherever it passes a multiple of
+    :data:`FINE_DV` (:data:`FINE_DV_LOW` at low speed; near a standstill a 0.1 m step spans
+    up to 0.45 m/s, over which the electric brake's fade-out and the no-load loss bend),
+    each step costed with the local
     gradient, curve and tunnel resistance (:func:`aalrt.driving.edge_energy` on one
     sub-step). Independent of the DP's tables and track pieces.
 
@@ -303,17 +318,34 @@ def fine_recost(result, step_m: float = 0.1) -> dict:
     seg, veh = result.segment, result.vehicle
     s_a, s_b = st.s_start.to_numpy(float), st.s_end.to_numpy(float)
     v_a, v_b = st.v_start.to_numpy(float), st.v_end.to_numpy(float)
+    rows = np.arange(len(st))
     n = np.maximum(np.ceil((s_b - s_a) / step_m - 1e-9), 1).astype(np.int64)
-    parent = np.repeat(np.arange(len(st)), n)
-    first = np.r_[0, np.cumsum(n)[:-1]]
-    q = np.arange(parent.size) - first[parent]
-    nn = n[parent]
+    parent = np.repeat(rows, n)
+    frac = (np.arange(parent.size) - np.r_[0, np.cumsum(n)[:-1]][parent]) / n[parent]
+    # ... and the cuts at every multiple of FINE_DV (FINE_DV_LOW below V_LOW) strictly
+    # between a row's two speeds
+    for dv, v_max in ((FINE_DV, np.inf), (FINE_DV_LOW, V_LOW)):
+        lo, hi = np.minimum(v_a, v_b), np.minimum(np.maximum(v_a, v_b), v_max)
+        k_lo = np.floor(lo / dv).astype(np.int64) + 1
+        n_v = np.maximum(np.ceil(hi / dv).astype(np.int64) - k_lo, 0)
+        r_v = np.repeat(rows, n_v)
+        vk = (k_lo[r_v] + np.arange(r_v.size) - np.r_[0, np.cumsum(n_v)[:-1]][r_v]) * dv
+        den = v_b**2 - v_a**2
+        f_v = (vk**2 - v_a[r_v] ** 2) / np.where(den[r_v] != 0, den[r_v], 1.0)
+        keep = (f_v > 1e-9) & (f_v < 1 - 1e-9)  # not on a row's ends
+        parent, frac = np.r_[parent, r_v[keep]], np.r_[frac, f_v[keep]]
+    order = np.lexsort((frac, parent))
+    parent, frac = parent[order], frac[order]
+    new_pt = np.r_[True, (np.diff(parent) != 0) | (np.diff(frac) > 1e-9)]
+    parent, frac = parent[new_pt], frac[new_pt]
+    last = np.r_[np.diff(parent) != 0, True]
+    frac1 = np.where(last, 1.0, np.r_[frac[1:], 1.0])
     length = (s_b - s_a)[parent]
-    x0 = s_a[parent] + length * q / nn
-    x1 = s_a[parent] + length * (q + 1) / nn
+    x0 = s_a[parent] + length * frac
+    x1 = s_a[parent] + length * frac1
     v2a, v2b = v_a[parent] ** 2, v_b[parent] ** 2
-    u = np.sqrt(np.maximum(v2a + (v2b - v2a) * q / nn, 0.0))
-    w = np.sqrt(np.maximum(v2a + (v2b - v2a) * (q + 1) / nn, 0.0))
+    u = np.sqrt(np.maximum(v2a + (v2b - v2a) * frac, 0.0))
+    w = np.sqrt(np.maximum(v2a + (v2b - v2a) * frac1, 0.0))
     mid = np.clip(0.5 * (x0 + x1), 0.0, float(seg.length_m))
     grad = np.broadcast_to(np.asarray(seg.gradient_at(mid), dtype=float), mid.shape)
     rad = np.broadcast_to(np.asarray(seg.radius_at(mid), dtype=float), mid.shape)

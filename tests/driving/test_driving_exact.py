@@ -438,12 +438,16 @@ def test_an_early_result_says_so_and_a_string_time_is_refused():
 
 def test_a_slow_descent_is_judged_on_its_gross_energy():
     """Legehar -> Meskel square-1 at 127 s (default grid, physical model) draws 10 / 43 kJ of
-    traction and uses 19.0 / 4.9 MJ of regenerated energy (receptivity 1 / 0): its re-costing
-    lies 47 / 39 J above its net energy, 0.46 / 0.09 % of the traction energy but under
-    0.05 % of the gross (the larger of the two, :data:`aalrt.driving.COSTING_TOL`), so no
-    CostingWarning. Both are mostly the re-costing's own step: at 0.025 m steps 1.7 / 25 J.
-    (At receptivity 0 it was 1.45 kJ before the auxiliaries' share was integrated along each
-    lattice piece, ``graph._Lattice._kink``; the path re-costed is now 0.85 kJ cheaper.)"""
+    traction and uses 19.0 / 4.9 MJ of regenerated energy (receptivity 1 / 0), and no
+    CostingWarning: at receptivity 1 its path re-costs within 1 J of its net energy at 0.1,
+    0.025 and 0.005 m steps (measured -0.002 / -0.03 / -0.15 J); at receptivity 0 about 21 J
+    above, the same at every step (20.6 / 20.8 / 21.3 J: the DP's, not the re-costing's; not
+    traced), 0.048 % of the traction energy and 0.0004 % of the gross (the larger of the two,
+    :data:`aalrt.driving.COSTING_TOL`). History: before the re-costing cut its steps at every
+    0.05 m/s (0.01 below 3 m/s, ``track.FINE_DV``) its own 0.1 m step put it 47 / 39 J above,
+    0.46 % of the traction energy at receptivity 1, which falsely warned while the warning was
+    scaled by the traction energy alone; at receptivity 0 it was 1.45 kJ before the
+    auxiliaries' share was integrated along each lattice piece (``graph._Lattice._kink``)."""
     from aalrt.driving import CostingWarning
 
     veh = aalrt.Vehicle.aalrt()
@@ -453,12 +457,15 @@ def test_a_slow_descent_is_judged_on_its_gross_energy():
             warnings.simplefilter("error", CostingWarning)
             warnings.simplefilter("ignore", UserWarning)  # the early-arrival note, if any
             res = aalrt.optimal_run(veh, seg, 127.0, receptivity=r)
-        gap = res.recost()["net_energy_J"] - res.net_energy_J
-        assert 0.0 < gap < 100.0, (r, gap)
-        assert res.summary()["recost_diff_pct"] > 0.05          # of the traction energy
-        assert 100 * gap / res.regen_used_J < 0.05               # of the gross energy
+        gaps = [res.recost(step_m=h)["net_energy_J"] - res.net_energy_J
+                for h in (0.1, 0.025, 0.005)]
         assert res.traction_energy_J < 0.01 * res.regen_used_J
-        assert res.recost(step_m=0.025)["net_energy_J"] - res.net_energy_J < 0.7 * gap
+        if r == 1.0:
+            assert max(map(abs, gaps)) < 1.0, gaps
+        else:
+            assert all(0.0 < g < 100.0 for g in gaps), gaps
+            assert max(gaps) - min(gaps) < 2.0, gaps  # the re-costing has converged
+            assert 100 * gaps[0] / res.regen_used_J < 0.05  # of the gross energy
 
 
 @pytest.mark.parametrize("model", ["constant", "physical"])

@@ -95,7 +95,8 @@ def limit_split(brake, f_lim, change):
     the limit through its speed dependence: power, adhesion). Taken affine in s with its mean
     (F_b - F_e,max at the step's mean, E_m), it runs from E_m - |change|/2 to E_m + |change|/2;
     where that straddles 0 the friction brake works only over the part above it, on average
-    E_hi^2 / (2 |change|), and the electric brake takes the rest. Costed at the mean alone,
+    E_hi^2 / (2 |change|), and the electric brake takes the rest (at least 0; only where the
+    step brakes at its mean). Costed at the mean alone,
     min(F_b, F_e,max) is the larger (min is concave): on the 48 per mille descent at
     receptivity 1 (0.25 m grid) such steps, braking at the limit while gaining speed,
     reported 0.27 kJ more regenerated than their path gives re-costed every 0.1 m (issue 18).
@@ -120,11 +121,13 @@ def limit_split(brake, f_lim, change):
     spread = np.abs(np.asarray(change, dtype=float))
     excess = brake - f_lim
     hi, lo = excess + 0.5 * spread, excess - 0.5 * spread
-    cross = (lo < 0) & (hi > 0)
+    cross = (lo < 0) & (hi > 0) & (brake > 0)
     if not np.any(cross):
         return f_e
     sp = np.where(cross, spread, 1.0)
-    return np.where(cross, brake - hi * hi / (2 * sp), f_e)
+    # at least 0: where the limit is near 0 (the electric brake's fade-out) the affine
+    # excess would take it below
+    return np.where(cross, np.maximum(brake - hi * hi / (2 * sp), 0.0), f_e)
 
 
 def _uniform_step(vehicle, v_a, v_b, d, gradient_deg, track_force_N, receptivity,

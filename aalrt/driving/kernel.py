@@ -344,14 +344,14 @@ def _mode0_table(pa, pb, lo, i_lo, n_sub, B, w, L, a_e,
                 brake = -0.5 * f_lo
                 share = -f_lo / spread
                 f_e = brake if wang_rakha else min(brake, f_lim)
-            if not wang_rakha:  # the braking force's crossing of the electric brake's limit
-                # (aalrt.driving.edge.limit_split)
+            if brake > 0 and not wang_rakha:  # the braking force's crossing of the
+                # electric brake's limit (aalrt.driving.edge.limit_split)
                 spread_e = abs(Rn[b1] - Rn[b0] + (FEn[b1] - FEn[b0]))
                 excess = brake - f_lim
                 x_hi = excess + 0.5 * spread_e
                 x_lo = excess - 0.5 * spread_e
                 if x_lo < 0 and x_hi > 0:
-                    f_e = brake - x_hi * x_hi / (2 * spread_e)
+                    f_e = max(brake - x_hi * x_hi / (2 * spread_e), 0.0)
             vm = 0.5 * vsum
             if model == 0:
                 p_el = max(eta_r * f_e * vm - (p0 if f_e * vm > 0 else 0.0), 0.0)

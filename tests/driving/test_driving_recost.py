@@ -456,6 +456,20 @@ def test_a_step_whose_brake_crosses_the_electric_limit_is_costed_by_both_brakes(
     assert float(e["friction_work"]) == pytest.approx(rc.friction_work_J, rel=1e-2)
     assert float(e["regen"]) == pytest.approx(rc.regen_J, rel=1e-4)
 
+
+def test_the_limit_split_never_makes_the_electric_force_negative():
+    """Where the electric brake's limit is near 0 (its fade-out), the affine excess of
+    ``limit_split`` would take the limit below 0 inside a step: the electric force is then 0,
+    not negative, and a step that does not brake has none (it was -spread / 8 there, energy
+    neutral only because the physical model's power is cut at 0)."""
+    from aalrt.driving.edge import limit_split
+
+    f_e = limit_split(np.array([0.0, 10.0, 10.0, 5e3]), np.array([0.0, 0.0, 20.0, 1e4]),
+                      np.array([100.0, 100.0, 100.0, 100.0]))
+    assert f_e[0] == 0.0 and f_e[1] == 0.0  # no braking; a limit of ~0
+    assert 0.0 < f_e[2] < 10.0  # crossing inside the step: friction over part of it
+    assert f_e[3] == 5e3  # far below the limit: all electric
+
 def test_a_long_coasting_run_is_not_cheaper_than_its_path():
     """A 3 km level run whose optimum coasts, at receptivity 0 and without auxiliaries (every
     joule braked is lost): the DP's net energy is within 1 J (1e-7 of its 12.4 MJ) of its

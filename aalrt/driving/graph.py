@@ -1217,12 +1217,10 @@ class _Lattice:
         # ends (v^2 linear in s: exact for the C v^2 term, B v as at the mid speed); at the
         # mid speed alone C v^2 fell short by C (w - u)^2 / 4 (0.01 N on a 0.05 m/s
         # sub-step of the intercity train: 0.33 kJ over its 48.5 km, issue 18)
-        Rn = self.node[0]
+        Rn, FTn, FEn = self.node
         look = (0.5 * (Rn[b0] + Rn[b1]),) + look[1:]
         if not full:
             return self._mode0_fast(parent, first, u, x, dd, look, b0, b1, pa, pb, L)
-        Rn, FTn = self.node[0], self.node[1]
-        FEn = self.node[2]
         e = self._step(u, x, dd, look, changes=(Rn[b1] - Rn[b0], FEn[b1] - FEn[b0]))
         # traction within the tractive effort at both ends of each sub-step too (the power
         # limit bends over a sub-step of DV_SUB_HIGH)
@@ -1315,7 +1313,8 @@ class _Lattice:
         if veh.regen_model == "wang_rakha":
             f_e = brake
         else:
-            f_e = limit_split(brake, f_lim, d_r + (self.node[2][b1] - self.node[2][b0]))
+            FEn = self.node[2]
+            f_e = limit_split(brake, f_lim, d_r + (FEn[b1] - FEn[b0]))
         vm = 0.5 * vsum
         p_el = regen_power(f_e, brake, vm, np.maximum(-a, 0.0), veh)
         aux = np.minimum(p_el, veh.aux_power_W)

@@ -324,13 +324,13 @@ def fine_recost(result, step_m: float = 0.1) -> dict:
     frac = (np.arange(parent.size) - np.r_[0, np.cumsum(n)[:-1]][parent]) / n[parent]
     # ... and the cuts at every multiple of FINE_DV (FINE_DV_LOW below V_LOW) strictly
     # between a row's two speeds
+    den = v_b**2 - v_a**2
     for dv, v_max in ((FINE_DV, np.inf), (FINE_DV_LOW, V_LOW)):
         lo, hi = np.minimum(v_a, v_b), np.minimum(np.maximum(v_a, v_b), v_max)
         k_lo = np.floor(lo / dv).astype(np.int64) + 1
         n_v = np.maximum(np.ceil(hi / dv).astype(np.int64) - k_lo, 0)
         r_v = np.repeat(rows, n_v)
         vk = (k_lo[r_v] + np.arange(r_v.size) - np.r_[0, np.cumsum(n_v)[:-1]][r_v]) * dv
-        den = v_b**2 - v_a**2
         f_v = (vk**2 - v_a[r_v] ** 2) / np.where(den[r_v] != 0, den[r_v], 1.0)
         keep = (f_v > 1e-9) & (f_v < 1 - 1e-9)  # not on a row's ends
         parent, frac = np.r_[parent, r_v[keep]], np.r_[frac, f_v[keep]]
